@@ -1,6 +1,7 @@
-use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector6;
 use shoal_dynamics::{Environment, State, Vehicle, rk4_step};
+use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
     for id in ["bluerov2-heavy", "lirmia3"] {

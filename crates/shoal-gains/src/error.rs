@@ -8,7 +8,7 @@ use nalgebra::Complex;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GainsError {
     /// A parameter is NaN or infinite.
-    #[error("{name} must be a finite number, got {value}")]
+    #[error("{name} must be a finite number, got {value:?}")]
     NotFinite {
         /// Parameter name, in the paper's terms.
         name: &'static str,
@@ -16,7 +16,7 @@ pub enum GainsError {
         value: f64,
     },
     /// A parameter is outside its admissible range.
-    #[error("{name} must be {expected}, got {value}")]
+    #[error("{name} must be {expected}, got {value:?}")]
     OutOfRange {
         /// Parameter name, in the paper's terms.
         name: &'static str,

@@ -1,0 +1,62 @@
+//! `shoal`: the one command of the shoal AUV framework.
+//!
+//! main.rs only parses and dispatches. Each subcommand lives in its own module with an `Args`
+//! type (clap derive) and a `run(&Args) -> CommandResult`; to add one (`run`, `agent`, `shore`,
+//! `tank`, …), add a module, a variant to [`Command`] and one match arm in [`dispatch`].
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod gains;
+
+/// What a subcommand returns: the exit code on success (a subcommand may succeed in running
+/// yet report a negative outcome, e.g. an infeasible LMI), or an error to print.
+pub type CommandResult = Result<ExitCode, Box<dyn std::error::Error>>;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "shoal",
+    version,
+    about = "Robust path tracking for fleets of autonomous underwater vehicles (GSTA and block backstepping)",
+    long_about = None
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Design and check controller gains: the GSTA LMI (eqs. 26–33) and the block-backstepping
+    /// ultimate bound (eqs. 45–54)
+    Gains(gains::GainsArgs),
+}
+
+fn dispatch(command: &Command) -> CommandResult {
+    match command {
+        Command::Gains(args) => gains::run(args),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(&cli.command) {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("error: {err}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn cli_definition_is_consistent() {
+        Cli::command().debug_assert();
+    }
+}

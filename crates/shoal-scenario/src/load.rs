@@ -1,0 +1,117 @@
+//! Loading a scenario file: TOML parse (schema errors carry line, column and field), then the
+//! semantic checks of [`crate::validate`] (errors carry the field path, resolved to its line).
+
+use std::path::{Path, PathBuf};
+
+use shoal_dynamics::{BUILTIN_IDS, VehicleParams};
+
+use crate::error::ScenarioError;
+use crate::locate::{FieldMap, line_column};
+use crate::spec::{ControllerKind, ScenarioSpec};
+use crate::validate;
+
+/// A validated scenario, with its vehicle models loaded.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    pub spec: ScenarioSpec,
+    /// The file it came from (as given), for messages.
+    pub file: PathBuf,
+    /// Vehicle parameters, in the order of `spec.vehicles`.
+    pub models: Vec<VehicleParams>,
+}
+
+/// A validation failure before it is placed in a file: the field path and what is wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    pub field: String,
+    pub message: String,
+}
+
+impl Problem {
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+impl Scenario {
+    /// Reads, parses and validates a scenario file. Model files are resolved relative to it.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses and validates `text` as if read from `file`.
+    pub fn parse(text: &str, file: &Path) -> Result<Self, ScenarioError> {
+        let fields = FieldMap::new(text);
+        let spec: ScenarioSpec = toml::from_str(text).map_err(|e| {
+            let offset = e.span().map_or(0, |s| s.start);
+            let (line, column) = line_column(text, offset);
+            ScenarioError::Parse {
+                file: file.to_path_buf(),
+                line,
+                column,
+                field: e.span().and_then(|_| fields.path_at(offset)).map(String::from),
+                message: e.message().trim().to_string(),
+            }
+        })?;
+        let invalid = |p: Problem| ScenarioError::Invalid {
+            file: file.to_path_buf(),
+            line: fields
+                .offset_of(&p.field)
+                .map(|o| line_column(text, o).0),
+            field: p.field,
+            message: p.message,
+        };
+        validate::scenario(&spec).map_err(invalid)?;
+        let base = file.parent().unwrap_or(Path::new("."));
+        let mut models = Vec::with_capacity(spec.vehicles.len());
+        for (i, v) in spec.vehicles.iter().enumerate() {
+            let field = format!("vehicles[{i}].model");
+            let params = load_model(&v.model, base).map_err(|message| {
+                invalid(Problem {
+                    field: field.clone(),
+                    message,
+                })
+            })?;
+            validate::vehicle_against_model(i, v, &params, &spec).map_err(invalid)?;
+            models.push(params);
+        }
+        Ok(Self {
+            spec,
+            file: file.to_path_buf(),
+            models,
+        })
+    }
+
+    /// The vehicle ids of one controller's world: `<id>-<controller>` when the scenario compares
+    /// several controllers, `<id>` otherwise.
+    pub fn vehicle_id(&self, vehicle: usize, controller: ControllerKind) -> String {
+        let id = &self.spec.vehicles[vehicle].id;
+        if self.spec.controllers.len() > 1 {
+            format!("{id}-{controller}")
+        } else {
+            id.clone()
+        }
+    }
+}
+
+fn load_model(model: &str, base: &Path) -> Result<VehicleParams, String> {
+    if BUILTIN_IDS.contains(&model) {
+        return VehicleParams::builtin(model).map_err(|e| e.to_string());
+    }
+    if !(model.ends_with(".toml") || model.contains('/')) {
+        return Err(format!(
+            "unknown vehicle `{model}`: expected one of {} or a parameter file (*.toml)",
+            BUILTIN_IDS.join(", ")
+        ));
+    }
+    let path = base.join(model);
+    VehicleParams::load(&path).map_err(|e| e.to_string())
+}

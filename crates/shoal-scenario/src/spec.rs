@@ -96,8 +96,10 @@ pub enum PaperExperiment {
     /// Table 5 (Figs. 12–15).
     BuoyancyFloats,
     /// Fig. 3, simulation.
+    #[serde(rename = "orientation-6dof")]
     Orientation6dof,
     /// Fig. 4, simulation.
+    #[serde(rename = "spiral-6dof")]
     Spiral6dof,
 }
 

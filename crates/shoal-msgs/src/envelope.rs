@@ -355,9 +355,12 @@ mod tests {
             "{err}"
         );
         h.t_s = f64::INFINITY;
-        let err = encode(&h, &Command {
-            command: CommandKind::Hold,
-        })
+        let err = encode(
+            &h,
+            &Command {
+                command: CommandKind::Hold,
+            },
+        )
         .unwrap_err();
         assert!(err.to_string().contains("`t_s`"), "{err}");
     }
@@ -390,8 +393,14 @@ mod tests {
         let err = decode::<Command>(typo).unwrap_err();
         let text = err.to_string();
         assert!(text.contains("hodl") && text.contains("column"), "{text}");
-        let bad_sender = br#"{"v":1,"kind":"command","sender":"a/b","seq":1,"t_s":0,"body":{"command":"hold"}}"#;
-        assert!(decode::<Command>(bad_sender).unwrap_err().to_string().contains("a/b"));
+        let bad_sender =
+            br#"{"v":1,"kind":"command","sender":"a/b","seq":1,"t_s":0,"body":{"command":"hold"}}"#;
+        assert!(
+            decode::<Command>(bad_sender)
+                .unwrap_err()
+                .to_string()
+                .contains("a/b")
+        );
         let huge = br#"{"v":1,"kind":"command","sender":"shore","seq":1,"t_s":1e400,"body":{"command":"hold"}}"#;
         assert!(matches!(
             decode::<Command>(huge).unwrap_err(),
@@ -400,7 +409,12 @@ mod tests {
         let nan = br#"{"v":1,"kind":"command","sender":"shore","seq":1,"t_s":NaN,"body":{"command":"hold"}}"#;
         assert!(decode::<Command>(nan).is_err());
         let extra = br#"{"v":1,"kind":"command","sender":"shore","seq":1,"t_s":0,"body":{"command":"hold"},"sig":""}"#;
-        assert!(decode::<Command>(extra).unwrap_err().to_string().contains("sig"));
+        assert!(
+            decode::<Command>(extra)
+                .unwrap_err()
+                .to_string()
+                .contains("sig")
+        );
     }
 
     #[test]

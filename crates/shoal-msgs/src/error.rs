@@ -74,7 +74,9 @@ pub enum Error {
         problem: String,
     },
     /// The sequence number is not after the last one accepted from this sender on this key.
-    #[error("`{kind}` from `{sender}` on `{key}`: sequence number {seq} is not after {last} (stale or replayed)")]
+    #[error(
+        "`{kind}` from `{sender}` on `{key}`: sequence number {seq} is not after {last} (stale or replayed)"
+    )]
     Replayed {
         kind: Kind,
         sender: String,
@@ -83,7 +85,9 @@ pub enum Error {
         last: u64,
     },
     /// The timestamp is too old.
-    #[error("`{kind}` from `{sender}` on `{key}`: stamped t = {t_s} s, {age_s} s old at t = {now_s} s (limit {max_age_s} s)")]
+    #[error(
+        "`{kind}` from `{sender}` on `{key}`: stamped t = {t_s} s, {age_s} s old at t = {now_s} s (limit {max_age_s} s)"
+    )]
     Stale {
         kind: Kind,
         sender: String,
@@ -94,7 +98,9 @@ pub enum Error {
         max_age_s: f64,
     },
     /// The timestamp is too far in the future (clock skew or a forged stamp).
-    #[error("`{kind}` from `{sender}` on `{key}`: stamped t = {t_s} s, {ahead_s} s ahead of t = {now_s} s (limit {max_ahead_s} s)")]
+    #[error(
+        "`{kind}` from `{sender}` on `{key}`: stamped t = {t_s} s, {ahead_s} s ahead of t = {now_s} s (limit {max_ahead_s} s)"
+    )]
     FromFuture {
         kind: Kind,
         sender: String,

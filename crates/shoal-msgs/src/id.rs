@@ -196,7 +196,13 @@ mod tests {
             let text = err.to_string();
             assert!(text.contains(why), "{id:?}: {text}");
             assert!(text.contains(&format!("`{id}`")), "{text}");
-            assert!(matches!(err, Error::BadId { role: IdRole::Vehicle, .. }));
+            assert!(matches!(
+                err,
+                Error::BadId {
+                    role: IdRole::Vehicle,
+                    ..
+                }
+            ));
         }
         assert!(FleetId::new("a".repeat(65)).is_err());
     }
@@ -204,7 +210,12 @@ mod tests {
     #[test]
     fn reserved_names_are_not_vehicles_but_are_senders() {
         for id in RESERVED_VEHICLE_IDS {
-            assert!(VehicleId::new(*id).unwrap_err().to_string().contains("reserved"));
+            assert!(
+                VehicleId::new(*id)
+                    .unwrap_err()
+                    .to_string()
+                    .contains("reserved")
+            );
             NodeId::new(*id).unwrap();
         }
         assert_eq!(NodeId::shore(), "shore");

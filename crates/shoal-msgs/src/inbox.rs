@@ -116,9 +116,8 @@ impl Inbox {
     /// liveliness token disappears, so that after a restart it may count from 1 again.
     pub fn forget(&mut self, sender: &str) {
         for (kind, by_key) in &mut self.guards {
-            by_key.retain(|key, _| {
-                Key::parse(key).is_ok_and(|k| k.sender_of(*kind) != Some(sender))
-            });
+            by_key
+                .retain(|key, _| Key::parse(key).is_ok_and(|k| k.sender_of(*kind) != Some(sender)));
         }
     }
 
@@ -200,7 +199,7 @@ impl Inbox {
             let t_s = env.header.t_s;
             let age_s = now_s - t_s;
             // Written so that a NaN clock refuses rather than accepts.
-            if !(age_s <= f.max_age_s) {
+            if age_s.is_nan() || age_s > f.max_age_s {
                 return Err(Error::Stale {
                     kind,
                     sender: sender.to_owned(),
@@ -211,7 +210,7 @@ impl Inbox {
                     max_age_s: f.max_age_s,
                 });
             }
-            if !(-age_s <= f.max_ahead_s) {
+            if -age_s > f.max_ahead_s {
                 return Err(Error::FromFuture {
                     kind,
                     sender: sender.to_owned(),
@@ -228,13 +227,15 @@ impl Inbox {
             Some(g) => g,
             None => by_key.entry(key.to_owned()).or_default(),
         };
-        guard.accept(env.header.seq).map_err(|last| Error::Replayed {
-            kind,
-            sender: sender.to_owned(),
-            key: key.to_owned(),
-            seq: env.header.seq,
-            last,
-        })
+        guard
+            .accept(env.header.seq)
+            .map_err(|last| Error::Replayed {
+                kind,
+                sender: sender.to_owned(),
+                key: key.to_owned(),
+                seq: env.header.seq,
+                last,
+            })
     }
 }
 
@@ -280,8 +281,12 @@ mod tests {
         let mut inbox = Inbox::new(fleet());
         let k1 = "shoal/f1/auv1/cmd";
         let k2 = "shoal/f1/auv2/cmd";
-        inbox.receive::<Command>(k1, &cmd("shore", 1, 0.0), 0.0).unwrap();
-        inbox.receive::<Command>(k2, &cmd("shore", 1, 0.0), 0.0).unwrap();
+        inbox
+            .receive::<Command>(k1, &cmd("shore", 1, 0.0), 0.0)
+            .unwrap();
+        inbox
+            .receive::<Command>(k2, &cmd("shore", 1, 0.0), 0.0)
+            .unwrap();
         let err = inbox
             .receive::<Command>(k1, &cmd("shore", 1, 0.0), 0.0)
             .unwrap_err();
@@ -289,10 +294,14 @@ mod tests {
             matches!(&err, Error::Replayed { seq: 1, last: 1, key, .. } if key == k1),
             "{err}"
         );
-        inbox.receive::<Command>(k1, &cmd("shore", 2, 0.0), 0.0).unwrap();
+        inbox
+            .receive::<Command>(k1, &cmd("shore", 2, 0.0), 0.0)
+            .unwrap();
         // The shore restarted: after forgetting it, seq 1 is fine again.
         inbox.forget("shore");
-        inbox.receive::<Command>(k1, &cmd("shore", 1, 0.0), 0.0).unwrap();
+        inbox
+            .receive::<Command>(k1, &cmd("shore", 1, 0.0), 0.0)
+            .unwrap();
     }
 
     #[test]
@@ -303,7 +312,9 @@ mod tests {
             inbox.receive::<Command>(k, &cmd("shore", 10, 0.0), 100.0),
             Err(Error::Stale { .. })
         ));
-        inbox.receive::<Command>(k, &cmd("shore", 2, 99.0), 100.0).unwrap();
+        inbox
+            .receive::<Command>(k, &cmd("shore", 2, 99.0), 100.0)
+            .unwrap();
     }
 
     #[test]

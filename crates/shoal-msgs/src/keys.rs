@@ -172,9 +172,7 @@ impl Key {
         if chunks[0] != ROOT {
             return Err(bad(format!("does not start with `{ROOT}/`")));
         }
-        let fleet = || {
-            FleetId::new(chunks[1]).map_err(|e| bad(e.to_string()))
-        };
+        let fleet = || FleetId::new(chunks[1]).map_err(|e| bad(e.to_string()));
         let vehicle = |c: &str| VehicleId::new(c).map_err(|e| bad(e.to_string()));
         match chunks[..] {
             [_, _, "clock"] => Ok(Key::Clock { fleet: fleet()? }),

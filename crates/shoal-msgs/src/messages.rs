@@ -544,9 +544,7 @@ impl Validate for Ack {
             (true, Some(r)) => Err(at
                 .field("reason")
                 .invalid(format!("must be null when accepted, got {r:?}"))),
-            (false, None) => Err(at
-                .field("reason")
-                .invalid("must say why when not accepted")),
+            (false, None) => Err(at.field("reason").invalid("must say why when not accepted")),
             _ => detail(at.field("detail"), &self.detail),
         }
     }

@@ -96,7 +96,10 @@ pub enum Reference {
     /// x_d = `value`.
     Constant { value: f64 },
     /// x_d = `value_at_zero` + `slope_per_s` · τ.
-    Ramp { value_at_zero: f64, slope_per_s: f64 },
+    Ramp {
+        value_at_zero: f64,
+        slope_per_s: f64,
+    },
     /// x_d = `offset` + `amplitude` · sin(2π τ / `period_s` + `phase_rad`).
     Sine {
         offset: f64,
@@ -133,10 +136,7 @@ impl Reference {
 
 fn validate_knots(knots: &[[f64; 2]], min: usize, at: At<'_>) -> Result<(), Violation> {
     if knots.len() < min {
-        return Err(at.invalid(format!(
-            "needs at least {min} knot(s), got {}",
-            knots.len()
-        )));
+        return Err(at.invalid(format!("needs at least {min} knot(s), got {}", knots.len())));
     }
     at.max_len(knots.len(), MAX_KNOTS)?;
     for (i, k) in knots.iter().enumerate() {
@@ -184,8 +184,7 @@ impl Validate for Reference {
                 at.field("period_s").positive(*period_s)?;
                 at.field("phase_rad").finite(*phase_rad)?;
                 let w = std::f64::consts::TAU / period_s;
-                if !(offset.abs() + amplitude.abs()).is_finite()
-                    || !(amplitude * w * w).is_finite()
+                if !(offset.abs() + amplitude.abs()).is_finite() || !(amplitude * w * w).is_finite()
                 {
                     return Err(at.invalid("amplitude and period give unbounded values"));
                 }
@@ -285,8 +284,7 @@ mod tests {
             }
         );
         let p: Reference =
-            serde_json::from_str(r#"{"kind":"piecewise-linear","knots":[[0,0],[60,4]]}"#)
-                .unwrap();
+            serde_json::from_str(r#"{"kind":"piecewise-linear","knots":[[0,0],[60,4]]}"#).unwrap();
         assert_eq!(p.kind(), "piecewise-linear");
         for bad in [
             r#"{"kind":"constant","value":1,"valu":2}"#,
@@ -308,7 +306,9 @@ mod tests {
             serde_json::to_string(&axes).unwrap(),
             r#"{"z":{"kind":"constant","value":2.0}}"#
         );
-        assert!(serde_json::from_str::<PathAxes>(r#"{"depth":{"kind":"constant","value":2}}"#).is_err());
+        assert!(
+            serde_json::from_str::<PathAxes>(r#"{"depth":{"kind":"constant","value":2}}"#).is_err()
+        );
         assert!(PathAxes::default().validate(At::root("axes")).is_err());
         assert_eq!(axes.iter().map(|(a, _)| a).collect::<Vec<_>>(), [Axis::Z]);
     }

@@ -105,7 +105,8 @@ impl RobustDifferentiator {
                 self.z1 -= h * k2 * sgn(s);
                 self.z0 += h * v;
             }
-            Discretization::Implicit => {
+            // The semi-implicit GSTA variant has no counterpart here: both mean implicit.
+            Discretization::Implicit | Discretization::SemiImplicit => {
                 // s_k = z0_k − f_k with z0_k = z0 + h(−k1|s_k|^½ sgn s_k + z1_k),
                 // z1_k = z1 − h k2 Sgn(s_k):  s_k + h k1 |s_k|^½ sgn s_k + h² k2 Sgn(s_k) ∋ q.
                 let q = self.diff(self.z0 + h * self.z1, f);
@@ -131,8 +132,12 @@ pub struct EstimatorConfig {
     /// L for angles (rad/s²).
     #[serde(default = "default_l_ang")]
     pub angle_lipschitz_rad_s2: f64,
-    #[serde(default)]
+    #[serde(default = "default_disc")]
     pub discretization: Discretization,
+}
+
+fn default_disc() -> Discretization {
+    Discretization::Implicit
 }
 
 fn default_l_lin() -> f64 {
@@ -148,7 +153,7 @@ impl Default for EstimatorConfig {
         Self {
             position_lipschitz_m_s2: default_l_lin(),
             angle_lipschitz_rad_s2: default_l_ang(),
-            discretization: Discretization::default(),
+            discretization: default_disc(),
         }
     }
 }

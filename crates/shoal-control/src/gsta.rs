@@ -69,9 +69,11 @@ pub enum Discretization {
     /// Forward Euler on z; φ1, φ2 at the sampled σ.
     ExplicitEuler,
     /// Implicit Euler on the nominal closed loop, set-valued sign (chattering-free).
-    #[default]
-    #[serde(alias = "semi-implicit")]
     Implicit,
+    /// The proportional term implicit (σ̂ solves σ̂ + h k1 φ1(σ̂) = σ, υ = −k1 φ1(σ̂) + z), the
+    /// integral explicit (z⁺ = z − h k2 φ2(σ)).
+    #[default]
+    SemiImplicit,
 }
 
 /// Solves s + α |s|^½ sgn s + β s + γ Sgn(s) ∋ q for s (α, β, γ ≥ 0, Sgn set-valued at 0).
@@ -157,6 +159,15 @@ impl SuperTwisting {
                 StaStep {
                     upsilon: -k1 * phi1(s) + z_next,
                     z_next,
+                    sigma_next: s,
+                }
+            }
+            Discretization::SemiImplicit => {
+                // σ̂ + h k1 (|σ̂|^½ sgn σ̂ + σ̂) = σ: −k1 φ1(σ̂) = (σ̂ − σ)/h never overshoots.
+                let (s, _) = implicit_solve(sigma, h * k1, h * k1, 0.0);
+                StaStep {
+                    upsilon: -k1 * phi1(s) + z,
+                    z_next: z - h * k2 * phi2(sigma),
                     sigma_next: s,
                 }
             }

@@ -49,10 +49,12 @@ impl From<ModelTerms> for DriftTerms {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum InertiaModel {
-    /// m (heave) and I_z (yaw) alone, as printed in laws (55)–(58).
+    /// m (heave) and I_z (yaw) alone, as printed in laws (55)–(58). The default: the paper's
+    /// Table 2 gains were tuned with it at 180 ms (with the added mass, BBSC's loop gain grows
+    /// 2.4× in heave and chatters into saturation at that period; see docs/control.md).
+    #[default]
     RigidBody,
     /// m + Z_ẇ and I_z + N_ṙ: what the vehicle really has to accelerate.
-    #[default]
     WithAddedMass,
 }
 

@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod gains;
+mod run;
 
 /// What a subcommand returns: the exit code on success (a subcommand may succeed in running
 /// yet report a negative outcome, e.g. an infeasible LMI), or an error to print.
@@ -31,11 +32,15 @@ enum Command {
     /// Design and check controller gains: the GSTA LMI (eqs. 26–33) and the block-backstepping
     /// ultimate bound (eqs. 45–54)
     Gains(gains::GainsArgs),
+    /// Run a scenario file in-process (direct lockstep transport): metrics table, `--json`
+    /// summary, or CSV, plots and report with `--out DIR`
+    Run(run::RunArgs),
 }
 
 fn dispatch(command: &Command) -> CommandResult {
     match command {
         Command::Gains(args) => gains::run(args),
+        Command::Run(args) => run::run(args),
     }
 }
 

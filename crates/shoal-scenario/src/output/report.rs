@@ -59,7 +59,7 @@ pub fn markdown(
     }
     let _ = writeln!(
         md,
-        "- command: `{command}`\n- scenario file: `{}`\n- seed: {}\n- simulated: {:.2} s in {} ticks of {} s; wall time {:.2} s ({:.0}× real time)\n- transport: {:?}, missed deadlines: {}\n",
+        "- command: `{command}`\n- scenario file: `{}`\n- seed: {}\n- simulated: {:.2} s in {} ticks of {} s; wall time {:.2} s ({:.0}× real time)\n- transport: {}, missed deadlines: {}\n",
         scenario.file.display(),
         summary.seed,
         summary.sim_time_s,
@@ -67,7 +67,10 @@ pub fn markdown(
         spec.control_period_s,
         summary.wall_time_s,
         summary.realtime_factor,
-        summary.transport,
+        match summary.transport {
+            crate::summary::Transport::Direct => "direct",
+            crate::summary::Transport::Zenoh => "zenoh",
+        },
         summary.missed_deadlines,
     );
 

@@ -1,0 +1,122 @@
+//! `shoal run SCENARIO [--json] [--out DIR] [--seed N]`: runs a scenario in-process (the direct
+//! lockstep transport), deterministically, and reports it.
+//!
+//! - default: a table of every tracked axis's metrics on stdout;
+//! - `--json`: exactly one JSON object on stdout, the shape of
+//!   `shared/contracts/run-summary.schema.json`;
+//! - `--out DIR`: also `summary.json`, a CSV per vehicle, PNG plots and `report.md` in DIR.
+//!
+//! A progress bar is drawn on stderr when it is a terminal and `--json` is not given.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use shoal_scenario::runner::Run;
+use shoal_scenario::summary::{RunSummary, Transport};
+use shoal_scenario::{Scenario, output};
+
+use crate::CommandResult;
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The scenario file (TOML), e.g. scenarios/paper/yaw-sine.toml
+    pub scenario: PathBuf,
+    /// Print the run summary as one JSON object on stdout (no progress bar)
+    #[arg(long)]
+    pub json: bool,
+    /// Write summary.json, CSV trajectories, PNG plots and report.md into this directory
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Override the scenario's seed (sensor noise)
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+}
+
+pub fn run(args: &RunArgs) -> CommandResult {
+    let scenario = Scenario::load(&args.scenario)?;
+    let mut run = Run::new(&scenario, args.seed)?.with_trace(args.out.is_some());
+    let bar = if !args.json && std::io::stderr().is_terminal() {
+        let bar = ProgressBar::with_draw_target(Some(run.n_ticks), ProgressDrawTarget::stderr());
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{prefix} [{bar:40.cyan/blue}] {pos}/{len} ticks, {elapsed_precise} (eta {eta})",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        bar.set_prefix(scenario.spec.name.clone());
+        bar
+    } else {
+        ProgressBar::hidden()
+    };
+    let start = Instant::now();
+    run.run_to_end(|tick, _| {
+        if tick % 16 == 0 {
+            bar.set_position(tick);
+        }
+    })?;
+    bar.finish_and_clear();
+    let summary = run.summary(Transport::Direct, start.elapsed().as_secs_f64());
+    if let Some(dir) = &args.out {
+        // As a person would type it: `shoal run …`, whatever the binary's path.
+        let command = std::iter::once("shoal".to_string())
+            .chain(std::env::args().skip(1))
+            .collect::<Vec<_>>()
+            .join(" ");
+        let files = output::write_all(dir, &scenario, &run, &summary, &command)?;
+        if !args.json {
+            println!("wrote {} files to {}", files.len(), dir.display());
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string(&summary)?);
+    } else {
+        print_table(&summary);
+    }
+    let ok = summary.vehicles.iter().all(|v| v.completed);
+    Ok(if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(3)
+    })
+}
+
+fn print_table(s: &RunSummary) {
+    println!(
+        "{}: {:.2} s simulated in {} ticks, {:.2} s wall ({:.0}× real time), seed {}",
+        s.scenario, s.sim_time_s, s.ticks, s.wall_time_s, s.realtime_factor, s.seed
+    );
+    println!(
+        "{:<24} {:<10} {:<6} {:>10} {:>10} {:>10} {:>12} {:>10}",
+        "vehicle", "controller", "axis", "RMSE", "IAE", "max |e|", "effort", "sat (s)"
+    );
+    for v in &s.vehicles {
+        for (axis, m) in &v.axes {
+            println!(
+                "{:<24} {:<10} {:<6} {:>7.4} {:<3}{:>10.3} {:>10.4} {:>12.1} {:>10.2}",
+                v.id,
+                v.controller.as_str(),
+                axis.as_str(),
+                m.rmse,
+                m.unit.as_str(),
+                m.iae,
+                m.max_abs,
+                m.effort,
+                m.saturated_s
+            );
+        }
+        if let Some(f) = &v.failsafe {
+            println!("{:<24} failsafe at {:.2} s: {}", v.id, f.t_s, f.reason);
+        }
+    }
+    for c in &s.collisions {
+        println!(
+            "collision at {:.2} s: {} – {} ({:.3} N·s)",
+            c.t_s, c.a, c.b, c.impulse
+        );
+    }
+}

@@ -11,8 +11,8 @@
 //! > minimise ‖K₀‖₂ = ‖P⁻¹Y‖₂ subject to P ≻ 0, W(P, Y) ⪯ −εI.
 //!
 //! The constraint is an exact LMI in (P, Y); only the objective is not convex. The strict
-//! margin ε ([`GstaLmiOptions::w_margin`]) keeps the returned point feasible after rounding, so
-//! that the independent check below passes.
+//! margin ε ([`GstaLmiOptions::w_margin`], by default [`auto_w_margin`]) keeps the returned
+//! point feasible after rounding, so that the independent check below passes.
 //!
 //! # How it is solved (each step is one clarabel SDP)
 //!
@@ -30,15 +30,18 @@
 //!    Every iterate is LMI-feasible, so stopping early is always safe.
 //!
 //! Every candidate is checked independently of the solver with nalgebra: K₀ = P⁻¹Y, W rebuilt
-//! from (P, PK₀) by the matrix formula of eq. (32), λ_min(P) > 0, λ_max(W) ≤ 0, A(K₀) Hurwitz.
-//! Only a point that passes is reported feasible.
+//! from (P, PK₀) by the matrix formula of eq. (32), λ_min(P) > 0, λ_max(W) ≤ 0, A(K₀) Hurwitz
+//! ([`GstaLmiPoint::check`]). "≤ 0" is meant for certain: the computed eigenvalues must clear a
+//! bound on their own rounding error ([`GstaLmiPoint::w_rounding`]), which matters for large L,
+//! where W₁₁ is the difference of two numbers of order L². Only a point that passes is reported
+//! feasible.
 //!
 //! How good is it? W ⪯ 0 is, by the Schur complement on W₃₃ = −1 and the bounded-real lemma,
 //! equivalent to A + ᾱ/2·I Hurwitz and |q(jω)| ≥ L for all ω, with q the characteristic
 //! polynomial of A + ᾱ/2·I. That gives the exact minimum of ‖K₀‖ in closed form, which the
 //! tests use as an oracle. Measured (release build, 25–150 ms and 50–225 SDPs per design):
 //! for L ∈ [0.1, 10⁴], ᾱ ∈ [0.01, 20] the design lands within 0.7 % of the exact minimum, and
-//! within 0.01 % for most of that range, e.g. L = 10, ᾱ = 1 gives k₁ ≈ 5.079, k₂ ≈ 12.459,
+//! within 0.01 % for most of that range (within 2 % up to L = 10⁵), e.g. L = 10, ᾱ = 1 gives k₁ ≈ 5.079, k₂ ≈ 12.459,
 //! ‖K₀‖ = 13.4548 against the exact 13.4548; L = 1, ᾱ = 1 gives (2.000, 2.000). At L = 0 the
 //! infimum (ᾱ, ᾱ²/4) is not attained (it needs P singular) and the margin ε keeps the gains
 //! 1–2 % above it (more when ᾱ² is comparable to ε).
@@ -48,10 +51,10 @@
 //! In exact arithmetic the LMI is feasible for every finite L ≥ 0 and ᾱ > 0 (take p₂₂ small,
 //! p₁₂ = −(ᾱp₂₂ + p₂₂²), then p₁₁ and y₁ large). It is reported infeasible when the margins make
 //! it so (ε ≥ 1 contradicts W₃₃ = −1, and clarabel certifies it), and at the numerical limits:
-//! from L ≈ 10⁵ (L² ≈ 10¹⁰ against the fixed −1 entry) clarabel starts to return infeasibility
-//! certificates at every level μ, or points that fail the check. Those are artefacts of
-//! floating point, not properties of the LMI, but they are reported as what the solver said,
-//! never turned into gains.
+//! from L ≈ 10⁵ (L² ≈ 10¹⁰ against the fixed −1 entry; ᾱ = 5 already fails at 10⁵, ᾱ ≤ 1
+//! passes) clarabel returns infeasibility certificates at every level μ, or points that fail
+//! the check. Those are artefacts of floating point, not properties of the LMI, but they are
+//! reported as what the solver said, never turned into gains.
 
 use clarabel::solver::SolverStatus;
 use nalgebra::{Complex, DMatrix, DVector, Matrix2, Matrix3, Vector2};
@@ -66,8 +69,9 @@ use crate::linalg::{eigenvalues_2x2, is_hurwitz, symmetric_eigenvalues};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GstaLmiOptions {
     /// ε in W ⪯ −εI, a strict margin so the returned point survives rounding. Dimensionless:
-    /// W₃₃ = −1 fixes the scale, and ε ≥ 1 makes the LMI infeasible.
-    pub w_margin: f64,
+    /// W₃₃ = −1 fixes the scale, and ε ≥ 1 makes the LMI infeasible. `None` (the default)
+    /// picks [`auto_w_margin`]: 10⁻⁶, raised for large L to stay clear of the rounding in W.
+    pub w_margin: Option<f64>,
     /// Smallest normalisation level μ (P ⪰ μI) of the starting grid.
     pub mu_min: f64,
     /// Largest normalisation level μ of the starting grid.
@@ -81,7 +85,7 @@ pub struct GstaLmiOptions {
 impl Default for GstaLmiOptions {
     fn default() -> Self {
         Self {
-            w_margin: 1e-6,
+            w_margin: None,
             mu_min: 1e-4,
             mu_max: 1e3,
             mu_grid_ratio: 2.0,
@@ -92,7 +96,9 @@ impl Default for GstaLmiOptions {
 
 impl GstaLmiOptions {
     fn validate(&self) -> Result<(), GainsError> {
-        non_negative("w_margin", self.w_margin)?;
+        if let Some(margin) = self.w_margin {
+            non_negative("w_margin", margin)?;
+        }
         positive("mu_min", self.mu_min)?;
         positive("mu_max", self.mu_max)?;
         if self.mu_max < self.mu_min {
@@ -158,6 +164,13 @@ pub struct GstaLmiPoint {
     pub min_eig_p: f64,
     /// λ_max(W(P, Y = PK₀)), recomputed by nalgebra from P and K₀; ≤ 0 when verified.
     pub max_eig_w: f64,
+    /// A bound on the floating-point error of `max_eig_w`: 16·ε_mach times the Frobenius norm
+    /// of the entrywise sum of |terms| that make up W (including |P||K₀| for Y = PK₀), which
+    /// covers forming W and the symmetric eigensolver. Verified means
+    /// `max_eig_w ≤ −w_rounding`: W ⪯ 0 holds for certain, not by a rounding accident.
+    pub w_rounding: f64,
+    /// The same for `min_eig_p`: 16·ε_mach·‖P‖_F. Verified means `min_eig_p > p_rounding`.
+    pub p_rounding: f64,
     /// Eigenvalues of A(K₀) of eq. (17).
     pub eigenvalues_a: [Complex<f64>; 2],
 }
@@ -174,6 +187,11 @@ impl GstaLmiPoint {
         let w = gsta_lmi_w(p, &(p * k0), lipschitz_l, alpha);
         let w_eigs = symmetric_eigenvalues(&DMatrix::from_column_slice(3, 3, w.as_slice()));
         let p_eigs = symmetric_eigenvalues(&DMatrix::from_column_slice(2, 2, p.as_slice()));
+        // |terms| of W: with |P| and |K₀| entrywise, |Y| ≤ |P||K₀|, and the −1.
+        let p_abs = p.abs();
+        let y_abs = p_abs * k0.abs();
+        let mut terms = gsta_lmi_w_terms(&p_abs, &y_abs, lipschitz_l, alpha);
+        terms[(2, 2)] = 1.0;
         Some(Self {
             k1: k0[0],
             k2: k0[1],
@@ -181,6 +199,8 @@ impl GstaLmiPoint {
             y: *y,
             min_eig_p: p_eigs[0],
             max_eig_w: w_eigs[w_eigs.len() - 1],
+            w_rounding: 16.0 * f64::EPSILON * terms.norm(),
+            p_rounding: 16.0 * f64::EPSILON * p.norm(),
             eigenvalues_a: eigenvalues_2x2(&gsta_matrix(k0[0], k0[1])),
         })
     }
@@ -190,8 +210,8 @@ impl GstaLmiPoint {
         self.p.iter().all(|v| v.is_finite())
             && self.min_eig_p.is_finite()
             && self.max_eig_w.is_finite()
-            && self.min_eig_p > 0.0
-            && self.max_eig_w <= 0.0
+            && self.min_eig_p > self.p_rounding
+            && self.max_eig_w <= -self.w_rounding
             && is_hurwitz(&self.eigenvalues_a)
     }
 
@@ -256,12 +276,26 @@ pub fn gsta_gains_lmi_with(
         });
     }
     options.validate()?;
-    let mut design = Design::new(lipschitz_l, alpha, options.w_margin);
+    let w_margin = options
+        .w_margin
+        .unwrap_or_else(|| auto_w_margin(lipschitz_l));
+    let mut design = Design::new(lipschitz_l, alpha, w_margin);
     for mu in geometric_grid(options.mu_min, options.mu_max, options.mu_grid_ratio) {
         design.normalised_start(mu);
     }
     design.refine(options.refine_iterations);
     Ok(design.finish())
+}
+
+/// The default margin ε of W ⪯ −εI for a given L: max(10⁻⁶, 10⁻¹²·L²), at most ½.
+///
+/// W has entries of order L² (and y₁ ≈ L²/2 cancels L² in W₁₁), so its computed largest
+/// eigenvalue carries a rounding error of roughly 10⁻¹⁴·L² (see
+/// [`GstaLmiPoint::w_rounding`]). A fixed ε would drown in it from L ≈ 10⁴ on; 10⁻¹²·L² keeps
+/// a factor of about 100 above it. The cap ½ < 1 keeps the LMI feasible (W₃₃ = −1), so beyond
+/// L ≈ 7·10⁵ the check fails and the design says so.
+pub fn auto_w_margin(lipschitz_l: f64) -> f64 {
+    (1e-12 * lipschitz_l * lipschitz_l).clamp(1e-6, 0.5)
 }
 
 /// Bookkeeping of one design run: every SDP goes through here.
@@ -441,6 +475,21 @@ impl Design {
             solver_summary,
         }
     }
+}
+
+/// Entrywise sum of the magnitudes of the terms of W (eq. 32) for non-negative P and Y:
+/// the scale against which rounding in W is measured.
+fn gsta_lmi_w_terms(
+    p_abs: &Matrix2<f64>,
+    y_abs: &Vector2<f64>,
+    lipschitz_l: f64,
+    alpha: f64,
+) -> Matrix3<f64> {
+    // gsta_lmi_w is affine; with every input non-negative, evaluating it with the signs of the
+    // Y terms flipped (−Y → +Y) and the −1 dropped adds up |terms| entry by entry.
+    let mut w = gsta_lmi_w(p_abs, &(-y_abs), lipschitz_l, alpha);
+    w[(2, 2)] = 0.0;
+    w
 }
 
 /// Decision variables of every SDP here: x = [p₁₁, p₁₂, p₂₂, y₁, y₂, t].
@@ -649,10 +698,56 @@ mod tests {
     }
 
     #[test]
+    fn large_l_is_still_verified_and_near_the_minimum() {
+        // W₁₁ = −2y₁ + ᾱp₁₁ + L² cancels numbers of order 10¹⁰ here: the margin grows with L²
+        // and the check accounts for rounding, so the result is verified and still modest.
+        let solution = gsta_gains_lmi(1e5, 1.0).expect("valid input");
+        let point = solution
+            .verified()
+            .unwrap_or_else(|| panic!("{solution:?}"));
+        assert!(point.max_eig_w <= -point.w_rounding);
+        assert!(
+            point.w_rounding > 1e-9,
+            "rounding bound {}",
+            point.w_rounding
+        );
+        assert_exactly_feasible(point, 1e5, 1.0);
+        let exact = exact_min_norm(1e5, 1.0);
+        assert!(
+            point.gain_norm() <= 1.03 * exact,
+            "|K0| {} vs exact {exact}",
+            point.gain_norm()
+        );
+    }
+
+    #[test]
+    fn the_default_margin_grows_with_l_squared_and_stays_below_one() {
+        assert_eq!(auto_w_margin(0.0), 1e-6);
+        assert_eq!(auto_w_margin(10.0), 1e-6);
+        assert_relative_eq!(auto_w_margin(1e5), 1e-2, max_relative = 1e-12);
+        assert_eq!(auto_w_margin(1e8), 0.5);
+    }
+
+    #[test]
+    fn an_eigenvalue_inside_its_rounding_error_is_not_verified() {
+        let solution = gsta_gains_lmi(10.0, 1.0).expect("valid input");
+        let mut point = solution.verified().expect("verified").clone();
+        assert!(
+            point.w_rounding < 1e-9,
+            "rounding bound {}",
+            point.w_rounding
+        );
+        point.max_eig_w = -0.5 * point.w_rounding;
+        assert!(!point.is_verified(), "max_eig_w < 0 only by rounding");
+        point.max_eig_w = -2.0 * point.w_rounding;
+        assert!(point.is_verified());
+    }
+
+    #[test]
     fn a_margin_of_one_or_more_is_certified_infeasible() {
         // W₃₃ = −1, so W ⪯ −εI is impossible for ε > 1: clarabel must certify it.
         let options = GstaLmiOptions {
-            w_margin: 1.5,
+            w_margin: Some(1.5),
             ..GstaLmiOptions::default()
         };
         let solution = gsta_gains_lmi_with(10.0, 1.0, &options).expect("valid input");

@@ -31,5 +31,6 @@ pub use bbsc::{
 pub use error::GainsError;
 pub use gsta::{check_gsta_hurwitz, gsta_lmi_w, gsta_matrix};
 pub use gsta_lmi::{
-    GstaLmiOptions, GstaLmiPoint, GstaLmiSolution, LmiStatus, gsta_gains_lmi, gsta_gains_lmi_with,
+    GstaLmiOptions, GstaLmiPoint, GstaLmiSolution, LmiStatus, auto_w_margin, gsta_gains_lmi,
+    gsta_gains_lmi_with,
 };

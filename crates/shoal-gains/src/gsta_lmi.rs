@@ -40,11 +40,14 @@
 //! equivalent to A + ᾱ/2·I Hurwitz and |q(jω)| ≥ L for all ω, with q the characteristic
 //! polynomial of A + ᾱ/2·I. That gives the exact minimum of ‖K₀‖ in closed form, which the
 //! tests use as an oracle. Measured (release build, 25–150 ms and 50–225 SDPs per design):
-//! for L ∈ [0.1, 10⁴], ᾱ ∈ [0.01, 20] the design lands within 0.7 % of the exact minimum, and
-//! within 0.01 % for most of that range (within 2 % up to L = 10⁵), e.g. L = 10, ᾱ = 1 gives k₁ ≈ 5.079, k₂ ≈ 12.459,
-//! ‖K₀‖ = 13.4548 against the exact 13.4548; L = 1, ᾱ = 1 gives (2.000, 2.000). At L = 0 the
-//! infimum (ᾱ, ᾱ²/4) is not attained (it needs P singular) and the margin ε keeps the gains
-//! 1–2 % above it (more when ᾱ² is comparable to ε).
+//! for L ∈ [0.1, 10⁴], ᾱ ∈ [0.01, 20] the design lands within 0.7 % of the exact minimum,
+//! within 0.01 % for most of that range, and within 2 % up to L = 10⁵. For example L = 10,
+//! ᾱ = 1 gives k₁ ≈ 5.079, k₂ ≈ 12.459, ‖K₀‖ = 13.4548 against the exact 13.4548; L = 1, ᾱ = 1
+//! gives (2.000, 2.000). At L = 0 the infimum (ᾱ, ᾱ²/4) is not attained (it needs P singular)
+//! and the margin ε keeps the gains 1–2 % above it (more when ᾱ² is comparable to ε).
+//!
+//! ‖K₀‖₂ weighs k₁ and k₂ equally in the units the caller uses (SI in shoal); the LMI's
+//! feasible set itself does not depend on that choice, only which of its points is "smallest".
 //!
 //! # Feasibility
 //!
@@ -65,7 +68,7 @@ use crate::error::{finite, non_negative, positive};
 use crate::gsta::{gsta_lmi_w, gsta_matrix};
 use crate::linalg::{eigenvalues_2x2, is_hurwitz, symmetric_eigenvalues};
 
-/// Tuning of [`gsta_gains_lmi_with`]. The defaults suit L from 0 to a few thousand.
+/// Tuning of [`gsta_gains_lmi_with`]. The defaults suit L from 0 to about 10⁵.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GstaLmiOptions {
     /// ε in W ⪯ −εI, a strict margin so the returned point survives rounding. Dimensionless:

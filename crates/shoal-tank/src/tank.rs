@@ -959,3 +959,4 @@ fn plan(slot: &mut Slot, config: &TankConfig, t_s: f64) -> Result<Plan, TankErro
     }
     Ok(plan)
 }
+

@@ -1,0 +1,28 @@
+//! # shoal-link
+//!
+//! shoal over Zenoh: the imperative shell's plumbing, shared by the agent, the tank and the
+//! shore. It knows the wire protocol of [`shoal_msgs`] and Zenoh, and nothing of control or
+//! physics.
+//!
+//! - [`session`]: configs with explicit endpoints (loopback router and clients for in-process
+//!   fleets, files for deployments), bounded `open` and `close`.
+//! - [`typed`]: [`Outbox`], a publisher that numbers and encodes one message kind; bounded
+//!   waits for matching subscribers and liveliness tokens.
+//! - [`lockstep`]: the tank link, both ends: [`TankServer`] (the lockstep time master over a
+//!   [`World`]) and [`TankLink`] (an agent's sensors in, thrust out).
+//! - [`report`]: [`ControlReport`], the attachment of a thrust command that lets the tank
+//!   measure what the control law asked for.
+//!
+//! Every wait is bounded and fails with an error that says what it waited for.
+
+pub mod error;
+pub mod lockstep;
+pub mod report;
+pub mod session;
+pub mod typed;
+
+pub use error::LinkError;
+pub use lockstep::{Pace, Received, TankLink, TankOptions, TankServer, TankStats, World};
+pub use report::ControlReport;
+pub use typed::{Outbox, Qos, key_and_payload, wait_alive};
+pub use zenoh;

@@ -1,0 +1,402 @@
+//! The tank link: sensor samples from the tank to each agent, thrust commands back.
+//!
+//! **Tank side** ([`TankServer`]): the time master. At tick k it publishes the fleet
+//! [`Clock`] and each vehicle's [`SensorSample`] (stamped t_k, tick k) on
+//! `shoal/<fleet>/tank/<vehicle>/sensors`, then collects one [`ThrustCommand`] for tick k per
+//! vehicle from `shoal/<fleet>/tank/<vehicle>/thrust`, and steps its [`World`] once every
+//! vehicle answered or the deadline passed. A vehicle that did not answer in time is passed
+//! as `None` (the world holds its previous command) and counted as a missed deadline; its late
+//! answer is counted and dropped. Results therefore never depend on machine speed as long as
+//! every agent answers within the deadline (generous in tests: [`TankOptions::lockstep`]).
+//!
+//! In [`Pace::RealTime`] the tank ticks on the wall clock instead (hardware in the loop):
+//! it never waits past the period and applies each vehicle's newest command, whatever tick it
+//! answers.
+//!
+//! **Agent side** ([`TankLink`]): receives its vehicle's samples (checked by an
+//! [`Inbox`]: sender `tank`, increasing sequence numbers) and sends commands with the
+//! [`ControlReport`] attached.
+//!
+//! Startup is synchronised on events, never on sleeps: the tank declares its subscriber and
+//! publishers, then waits (bounded) for every agent's liveliness token and for a subscriber on
+//! every `sensors` key; an agent waits for the tank's `thrust` subscriber before its first
+//! command.
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use shoal_msgs::{
+    Clock, FleetId, Inbox, Key, NodeId, SensorSample, TANK, TankTopic, ThrustCommand, VehicleId,
+    VehicleTopic, keys,
+};
+use zenoh::Session;
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::pubsub::Subscriber;
+use zenoh::sample::Sample;
+
+use crate::error::LinkError;
+use crate::report::ControlReport;
+use crate::typed::{Outbox, Qos, key_and_payload, wait_alive};
+
+/// A command as the tank received it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Received {
+    pub command: ThrustCommand,
+    /// The attached control report, if any (and valid).
+    pub report: Option<ControlReport>,
+}
+
+/// What the tank simulates: several vehicles stepped together.
+pub trait World {
+    /// The current tick k and time t_k.
+    fn tick(&self) -> u64;
+    fn time_s(&self) -> f64;
+    /// The tick period, s.
+    fn period_s(&self) -> f64;
+    fn is_done(&self) -> bool;
+    /// One sample per vehicle, in the order the vehicles were given to
+    /// [`TankServer::declare`], stamped with tick k and t_k (all readings `None` when no
+    /// sensor had a new one).
+    fn sense(&mut self) -> Vec<SensorSample>;
+    /// One command per vehicle (`None`: missed the deadline), then physics to t_{k+1}.
+    fn actuate(&mut self, commands: Vec<Option<Received>>) -> Result<(), String>;
+}
+
+/// How the tank keeps time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pace {
+    /// Wait for every vehicle (up to the deadline), then step: sim time, as fast as the
+    /// slowest agent.
+    Lockstep,
+    /// One tick per period of wall-clock time.
+    RealTime,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TankOptions {
+    pub pace: Pace,
+    /// How long to wait for the commands of one tick (lockstep).
+    pub deadline: Duration,
+    /// How long to wait for the agents at startup.
+    pub startup_timeout: Duration,
+}
+
+impl TankOptions {
+    /// Lockstep with deadlines so generous (30 s a tick) that no machine is slow enough to
+    /// miss one: what `shoal run --transport zenoh` and the tests use.
+    pub fn lockstep() -> Self {
+        Self {
+            pace: Pace::Lockstep,
+            deadline: Duration::from_secs(30),
+            startup_timeout: Duration::from_secs(30),
+        }
+    }
+}
+
+/// What a run of the tank measured.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TankStats {
+    pub ticks: u64,
+    /// Vehicle-ticks without a command in time.
+    pub missed_deadlines: u64,
+    /// Commands that came after their tick was stepped (dropped).
+    pub late_commands: u64,
+    /// Payloads refused (malformed, wrong sender, replayed, unknown vehicle, bad report).
+    pub refused: u64,
+    /// Sensor sample put → thrust command received, per command, µs.
+    pub latency_us: Vec<u32>,
+    pub wall_s: f64,
+}
+
+impl TankStats {
+    /// The `q`-quantile (0..=1) of the sample → command latency, µs (nearest rank).
+    pub fn latency_quantile_us(&self, q: f64) -> Option<u32> {
+        if self.latency_us.is_empty() {
+            return None;
+        }
+        let mut v = self.latency_us.clone();
+        v.sort_unstable();
+        let rank = ((q.clamp(0.0, 1.0) * v.len() as f64).ceil() as usize).clamp(1, v.len());
+        Some(v[rank - 1])
+    }
+
+    /// Ticks per wall-clock second.
+    pub fn ticks_per_s(&self) -> f64 {
+        if self.wall_s > 0.0 {
+            self.ticks as f64 / self.wall_s
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The tank's end of the link. See the module docs.
+pub struct TankServer {
+    session: Session,
+    fleet: FleetId,
+    vehicles: Vec<VehicleId>,
+    index: HashMap<String, usize>,
+    sensors: Vec<Outbox<SensorSample>>,
+    clock: Outbox<Clock>,
+    thrust: Subscriber<FifoChannelHandler<Sample>>,
+    inbox: Inbox,
+    options: TankOptions,
+}
+
+impl TankServer {
+    /// Declares the thrust subscriber, the clock and one sensors publisher per vehicle.
+    pub async fn declare(
+        session: &Session,
+        fleet: &FleetId,
+        vehicles: &[VehicleId],
+        options: TankOptions,
+    ) -> Result<Self, LinkError> {
+        let pattern = keys::every_tank_vehicle(fleet, TankTopic::Thrust);
+        let thrust = session
+            .declare_subscriber(pattern.clone())
+            .await
+            .map_err(|e| LinkError::zenoh(format!("subscribing to `{pattern}`"), e))?;
+        let mut sensors = Vec::new();
+        let mut index = HashMap::new();
+        for (i, v) in vehicles.iter().enumerate() {
+            let key = Key::tank(fleet, v, TankTopic::Sensors);
+            sensors.push(Outbox::declare(session, &key, NodeId::tank(), Qos::Control).await?);
+            index.insert(Key::tank(fleet, v, TankTopic::Thrust).to_string(), i);
+        }
+        let clock =
+            Outbox::declare(session, &Key::clock(fleet), NodeId::tank(), Qos::Control).await?;
+        Ok(Self {
+            session: session.clone(),
+            fleet: fleet.clone(),
+            vehicles: vehicles.to_vec(),
+            index,
+            sensors,
+            clock,
+            thrust,
+            inbox: Inbox::new(fleet.clone()).with_roster(vehicles.iter().cloned()),
+            options,
+        })
+    }
+
+    pub fn vehicles(&self) -> &[VehicleId] {
+        &self.vehicles
+    }
+
+    /// Waits for every vehicle's liveliness token and for a subscriber on every `sensors` key,
+    /// at most [`TankOptions::startup_timeout`] in all.
+    pub async fn wait_for_agents(&self) -> Result<(), LinkError> {
+        let t = self.options.startup_timeout;
+        let start = Instant::now();
+        let alive: Vec<String> = self
+            .vehicles
+            .iter()
+            .map(|v| Key::vehicle(&self.fleet, v, VehicleTopic::Alive).to_string())
+            .collect();
+        let pattern = keys::every_vehicle(&self.fleet, VehicleTopic::Alive);
+        wait_alive(&self.session, &pattern, &alive, t).await?;
+        for s in &self.sensors {
+            let left = t.saturating_sub(start.elapsed());
+            s.wait_matched(left).await?;
+        }
+        Ok(())
+    }
+
+    /// Runs `world` to its end; `progress(tick)` after every tick.
+    pub async fn run<W: World>(
+        &mut self,
+        world: &mut W,
+        mut progress: impl FnMut(u64),
+    ) -> Result<TankStats, LinkError> {
+        let n = self.vehicles.len();
+        let mut stats = TankStats::default();
+        let start = Instant::now();
+        let period = Duration::from_secs_f64(world.period_s());
+        let mut newest: Vec<Option<Received>> = vec![None; n];
+        while !world.is_done() {
+            let (k, t) = (world.tick(), world.time_s());
+            self.clock
+                .put(
+                    t,
+                    &Clock {
+                        tick: k,
+                        t_s: t,
+                        dt_s: world.period_s(),
+                        lockstep: self.options.pace == Pace::Lockstep,
+                    },
+                )
+                .await?;
+            let samples = world.sense();
+            if samples.len() != n {
+                return Err(LinkError::World(format!(
+                    "sense gave {} samples for {n} vehicles",
+                    samples.len()
+                )));
+            }
+            let sent = Instant::now();
+            for (out, s) in self.sensors.iter_mut().zip(&samples) {
+                out.put(t, s).await?;
+            }
+            let deadline = match self.options.pace {
+                Pace::Lockstep => sent + self.options.deadline,
+                Pace::RealTime => start + period.mul_f64((stats.ticks + 1) as f64),
+            };
+            let mut got: Vec<Option<Received>> = vec![None; n];
+            let mut pending = n;
+            while pending > 0 || self.options.pace == Pace::RealTime {
+                let sample = match tokio::time::timeout_at(
+                    deadline.into(),
+                    self.thrust.recv_async(),
+                )
+                .await
+                {
+                    Err(_) => break,
+                    Ok(Err(_)) => return Err(LinkError::Closed("thrust subscriber".into())),
+                    Ok(Ok(s)) => s,
+                };
+                let (key, bytes) = key_and_payload(&sample);
+                let env = match self.inbox.receive::<ThrustCommand>(&key, &bytes, t) {
+                    Ok(env) => env,
+                    Err(e) => {
+                        stats.refused += 1;
+                        tracing::warn!("tank: refused a thrust command: {e}");
+                        continue;
+                    }
+                };
+                let Some(&i) = self.index.get(&key) else {
+                    stats.refused += 1;
+                    continue;
+                };
+                let report = match sample
+                    .attachment()
+                    .map(|a| ControlReport::decode(&a.to_bytes()))
+                {
+                    None => None,
+                    Some(Ok(r)) => Some(r),
+                    Some(Err(e)) => {
+                        stats.refused += 1;
+                        tracing::warn!("tank: {key}: {e}");
+                        continue;
+                    }
+                };
+                let r = Received {
+                    command: env.body,
+                    report,
+                };
+                match self.options.pace {
+                    Pace::Lockstep => {
+                        if r.command.tick != k || got[i].is_some() {
+                            stats.late_commands += 1;
+                            continue;
+                        }
+                        stats
+                            .latency_us
+                            .push(sent.elapsed().as_micros().min(u32::MAX as u128) as u32);
+                        got[i] = Some(r);
+                        pending -= 1;
+                    }
+                    Pace::RealTime => {
+                        if got[i].is_none() {
+                            pending = pending.saturating_sub(1);
+                        }
+                        newest[i] = Some(r.clone());
+                        got[i] = Some(r);
+                    }
+                }
+            }
+            stats.missed_deadlines += got.iter().filter(|g| g.is_none()).count() as u64;
+            if self.options.pace == Pace::RealTime {
+                // Apply the newest command of each vehicle, however old.
+                for (g, n) in got.iter_mut().zip(&newest) {
+                    if g.is_none() {
+                        g.clone_from(n);
+                    }
+                }
+            }
+            world.actuate(got).map_err(LinkError::World)?;
+            stats.ticks += 1;
+            progress(world.tick());
+        }
+        stats.wall_s = start.elapsed().as_secs_f64();
+        Ok(stats)
+    }
+}
+
+/// The agent's end of the link: its vehicle's samples in, commands out.
+pub struct TankLink {
+    sensors: Subscriber<FifoChannelHandler<Sample>>,
+    thrust: Outbox<ThrustCommand>,
+    inbox: Inbox,
+    matched: bool,
+    match_timeout: Duration,
+    /// Samples refused so far.
+    pub refused: u64,
+}
+
+impl TankLink {
+    /// Subscribes to `vehicle`'s samples and declares its thrust publisher. The first
+    /// [`TankLink::send`] waits up to `match_timeout` for the tank's subscriber.
+    pub async fn declare(
+        session: &Session,
+        fleet: &FleetId,
+        vehicle: &VehicleId,
+        match_timeout: Duration,
+    ) -> Result<Self, LinkError> {
+        let key = Key::tank(fleet, vehicle, TankTopic::Sensors).to_string();
+        let sensors = session
+            .declare_subscriber(key.clone())
+            .await
+            .map_err(|e| LinkError::zenoh(format!("subscribing to `{key}`"), e))?;
+        let thrust = Outbox::declare(
+            session,
+            &Key::tank(fleet, vehicle, TankTopic::Thrust),
+            NodeId::from(vehicle),
+            Qos::Control,
+        )
+        .await?;
+        Ok(Self {
+            sensors,
+            thrust,
+            inbox: Inbox::new(fleet.clone()).with_roster([vehicle.clone()]),
+            matched: false,
+            match_timeout,
+            refused: 0,
+        })
+    }
+
+    /// The next valid sample; `None` when the subscriber closed. Refused payloads are logged
+    /// and skipped. A sample numbered 1 starts a new tank run: the sequence guard is reset.
+    pub async fn next_sample(&mut self) -> Result<Option<SensorSample>, LinkError> {
+        loop {
+            let Ok(sample) = self.sensors.recv_async().await else {
+                return Ok(None);
+            };
+            let (key, bytes) = key_and_payload(&sample);
+            if shoal_msgs::decode::<SensorSample>(&bytes).is_ok_and(|e| e.header.seq == 1) {
+                self.inbox.forget(TANK);
+            }
+            match self.inbox.receive::<SensorSample>(&key, &bytes, 0.0) {
+                Ok(env) => return Ok(Some(env.body)),
+                Err(e) => {
+                    self.refused += 1;
+                    tracing::warn!("agent: refused a sensor sample: {e}");
+                }
+            }
+        }
+    }
+
+    /// Sends a command (stamped with its sample's time) with its control report.
+    pub async fn send(
+        &mut self,
+        command: &ThrustCommand,
+        report: Option<&ControlReport>,
+    ) -> Result<(), LinkError> {
+        if !self.matched {
+            self.thrust.wait_matched(self.match_timeout).await?;
+            self.matched = true;
+        }
+        self.thrust
+            .put_with(command.t_s, command, report.map(ControlReport::encode))
+            .await?;
+        Ok(())
+    }
+}

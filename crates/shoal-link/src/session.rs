@@ -1,0 +1,126 @@
+//! Sessions on explicit endpoints, and bounded open and close.
+//!
+//! Zenoh facts this module relies on (checked with zenoh 1.10.2, see `shared/DESIGN.md` §2):
+//! a session without explicit listen endpoints listens on every interface, so every config
+//! built here sets them (or, for a client, none); multicast scouting is off so that nothing
+//! leaves the loopback interface; `close()` can block up to 10 s, so [`close`] bounds it.
+//!
+//! The in-process fleet of `shoal run --transport zenoh` is a star on 127.0.0.1: one session in
+//! router mode (the tank's) listening on a free port, every other node (agents, shore) a client
+//! connected to it. Clients route everything through the router, so the shore reaches every
+//! agent without a mesh, as it does through `zenohd` in a deployment (`deploy/`).
+
+use std::path::Path;
+use std::time::Duration;
+
+use zenoh::{Config, Session};
+
+use crate::error::LinkError;
+
+/// How long [`open`] waits for a session by default.
+pub const OPEN_TIMEOUT: Duration = Duration::from_secs(10);
+/// How long [`close`] waits by default (Zenoh's own bound is 10 s).
+pub const CLOSE_TIMEOUT: Duration = Duration::from_secs(3);
+
+fn insert(config: &mut Config, key: &str, json5: &str) -> Result<(), LinkError> {
+    config
+        .insert_json5(key, json5)
+        .map_err(|e| LinkError::zenoh(format!("setting `{key}` to {json5}"), e))
+}
+
+fn base(mode: &str) -> Result<Config, LinkError> {
+    let mut c = Config::default();
+    insert(&mut c, "mode", &format!("\"{mode}\""))?;
+    insert(&mut c, "scouting/multicast/enabled", "false")?;
+    insert(&mut c, "scouting/gossip/enabled", "false")?;
+    // Nothing of shoal uses Zenoh's timestamps or the admin space over the wire.
+    insert(&mut c, "adminspace/enabled", "false")?;
+    Ok(c)
+}
+
+/// A router listening only on `tcp/127.0.0.1:port`.
+pub fn loopback_router(port: u16) -> Result<Config, LinkError> {
+    let mut c = base("router")?;
+    insert(
+        &mut c,
+        "listen/endpoints",
+        &format!("[\"tcp/127.0.0.1:{port}\"]"),
+    )?;
+    insert(&mut c, "connect/endpoints", "[]")?;
+    Ok(c)
+}
+
+/// A client of the router at `tcp/127.0.0.1:router_port`; it listens nowhere.
+pub fn loopback_client(router_port: u16) -> Result<Config, LinkError> {
+    let mut c = base("client")?;
+    insert(&mut c, "listen/endpoints", "[]")?;
+    insert(
+        &mut c,
+        "connect/endpoints",
+        &format!("[\"tcp/127.0.0.1:{router_port}\"]"),
+    )?;
+    // Fail fast if the router is not there rather than retrying for ever.
+    insert(&mut c, "connect/timeout_ms", "5000")?;
+    Ok(c)
+}
+
+/// The default of `shoal agent` and `shoal tank` without `--zenoh-config`: a client of a
+/// router (`zenohd`, see `deploy/zenohd.json5`) on this machine, `tcp/127.0.0.1:7447`.
+pub fn default_client() -> Result<Config, LinkError> {
+    loopback_client(7447)
+}
+
+/// Reads a Zenoh configuration file (JSON5, Zenoh's own format; see `deploy/`).
+pub fn load_config(file: &Path) -> Result<Config, LinkError> {
+    if !file.is_file() {
+        return Err(LinkError::Config {
+            file: file.to_owned(),
+            problem: "no such file".into(),
+        });
+    }
+    Config::from_file(file).map_err(|e| LinkError::Config {
+        file: file.to_owned(),
+        problem: e.to_string(),
+    })
+}
+
+/// A TCP port on 127.0.0.1 that was free a moment ago (the OS chose it). A session that then
+/// fails to listen on it (taken in between) is retried by [`open_loopback_router`].
+pub fn free_loopback_port() -> Result<u16, LinkError> {
+    std::net::TcpListener::bind(("127.0.0.1", 0))
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .map_err(|e| LinkError::zenoh("choosing a free port on 127.0.0.1", e))
+}
+
+/// Opens a session, waiting at most `timeout`.
+pub async fn open(config: Config, timeout: Duration) -> Result<Session, LinkError> {
+    match tokio::time::timeout(timeout, zenoh::open(config)).await {
+        Ok(Ok(s)) => Ok(s),
+        Ok(Err(e)) => Err(LinkError::zenoh("opening a session", e)),
+        Err(_) => Err(LinkError::timeout("opening a zenoh session", timeout)),
+    }
+}
+
+/// Opens a router on a free loopback port (retrying a few ports if one is taken in between);
+/// returns the session and its port.
+pub async fn open_loopback_router() -> Result<(Session, u16), LinkError> {
+    let mut last = None;
+    for _ in 0..5 {
+        let port = free_loopback_port()?;
+        match open(loopback_router(port)?, OPEN_TIMEOUT).await {
+            Ok(s) => return Ok((s, port)),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(last.unwrap_or_else(|| LinkError::zenoh("opening a router", "no attempt made")))
+}
+
+/// Closes a session, waiting at most `timeout` (Zenoh's `close()` may block up to 10 s).
+/// Returns whether it closed in time; either way the session is gone.
+pub async fn close(session: Session, timeout: Duration) -> bool {
+    matches!(
+        tokio::time::timeout(timeout, session.close()).await,
+        Ok(Ok(()))
+    )
+}

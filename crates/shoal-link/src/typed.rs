@@ -1,0 +1,187 @@
+//! shoal-msgs messages on Zenoh: a typed publisher that numbers and encodes what it sends,
+//! bounded waits for matching subscribers and liveliness tokens, and receive helpers.
+
+use std::collections::BTreeSet;
+use std::marker::PhantomData;
+use std::time::Duration;
+
+use shoal_msgs::{Header, Key, Message, NodeId, Sequencer, encode_into};
+use zenoh::Session;
+use zenoh::bytes::ZBytes;
+use zenoh::pubsub::Publisher;
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::sample::{Sample, SampleKind};
+
+use crate::error::LinkError;
+
+/// How a stream is sent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Qos {
+    /// Commands, sensor samples, failsafe transitions, the clock: never dropped
+    /// (`CongestionControl::Block`), not batched (express), high priority.
+    Control,
+    /// State and telemetry: dropped under congestion rather than delaying control traffic.
+    Status,
+}
+
+/// A publisher of one message kind on one key, with its own sequence numbers.
+#[derive(Debug)]
+pub struct Outbox<M> {
+    publisher: Publisher<'static>,
+    seq: Sequencer,
+    key: String,
+    buf: Vec<u8>,
+    _kind: PhantomData<fn(M)>,
+}
+
+impl<M: Message> Outbox<M> {
+    /// Declares the publisher of `key`, sending as `sender`.
+    pub async fn declare(
+        session: &Session,
+        key: &Key,
+        sender: NodeId,
+        qos: Qos,
+    ) -> Result<Self, LinkError> {
+        let key = key.to_string();
+        let builder = session.declare_publisher(key.clone());
+        let builder = match qos {
+            Qos::Control => builder
+                .congestion_control(CongestionControl::Block)
+                .priority(Priority::RealTime)
+                .express(true),
+            Qos::Status => builder
+                .congestion_control(CongestionControl::Drop)
+                .priority(Priority::Data),
+        };
+        let publisher = builder
+            .await
+            .map_err(|e| LinkError::zenoh(format!("declaring the publisher of `{key}`"), e))?;
+        Ok(Self {
+            publisher,
+            seq: Sequencer::new(sender),
+            key,
+            buf: Vec::with_capacity(512),
+            _kind: PhantomData,
+        })
+    }
+
+    pub fn key(&self) -> &str {
+        &self.key
+    }
+
+    /// Encodes `body` stamped `t_s` with the next sequence number and puts it.
+    pub async fn put(&mut self, t_s: f64, body: &M) -> Result<Header, LinkError> {
+        self.put_with(t_s, body, None).await
+    }
+
+    /// As [`Outbox::put`], with a Zenoh attachment (e.g. a [`crate::ControlReport`]).
+    pub async fn put_with(
+        &mut self,
+        t_s: f64,
+        body: &M,
+        attachment: Option<Vec<u8>>,
+    ) -> Result<Header, LinkError> {
+        let header = self.seq.next(t_s);
+        self.buf.clear();
+        encode_into(&mut self.buf, &header, body)?;
+        let payload = ZBytes::from(self.buf.clone());
+        let put = self.publisher.put(payload);
+        let result = match attachment {
+            Some(a) => put.attachment(a).await,
+            None => put.await,
+        };
+        result.map_err(|e| LinkError::zenoh(format!("putting on `{}`", self.key), e))?;
+        Ok(header)
+    }
+
+    /// Whether a subscriber matches now.
+    pub async fn is_matched(&self) -> Result<bool, LinkError> {
+        self.publisher
+            .matching_status()
+            .await
+            .map(|s| s.matching())
+            .map_err(|e| LinkError::zenoh(format!("matching status of `{}`", self.key), e))
+    }
+
+    /// Waits until a subscriber matches (a `put` right after declaring can otherwise be lost).
+    pub async fn wait_matched(&self, timeout: Duration) -> Result<(), LinkError> {
+        let listener = self
+            .publisher
+            .matching_listener()
+            .await
+            .map_err(|e| LinkError::zenoh(format!("matching listener of `{}`", self.key), e))?;
+        if self.is_matched().await? {
+            return Ok(());
+        }
+        let wait = async {
+            while let Ok(status) = listener.recv_async().await {
+                if status.matching() {
+                    return true;
+                }
+            }
+            false
+        };
+        match tokio::time::timeout(timeout, wait).await {
+            Ok(true) => Ok(()),
+            Ok(false) => Err(LinkError::Closed(format!(
+                "matching listener of `{}`",
+                self.key
+            ))),
+            Err(_) => Err(LinkError::timeout(
+                format!("waiting for a subscriber of `{}`", self.key),
+                timeout,
+            )),
+        }
+    }
+}
+
+/// The key and payload bytes of a received sample.
+pub fn key_and_payload(sample: &Sample) -> (String, Vec<u8>) {
+    (
+        sample.key_expr().as_str().to_owned(),
+        sample.payload().to_bytes().into_owned(),
+    )
+}
+
+/// Waits until a liveliness token exists for every key in `keys` (concrete keys such as
+/// `shoal/f1/auv1/alive`), at most `timeout`. The error lists the ones still missing.
+pub async fn wait_alive(
+    session: &Session,
+    pattern: &str,
+    keys: &[String],
+    timeout: Duration,
+) -> Result<(), LinkError> {
+    let sub = session
+        .liveliness()
+        .declare_subscriber(pattern)
+        .history(true)
+        .await
+        .map_err(|e| LinkError::zenoh(format!("liveliness subscriber on `{pattern}`"), e))?;
+    let mut missing: BTreeSet<&str> = keys.iter().map(String::as_str).collect();
+    let wait = async {
+        while !missing.is_empty() {
+            match sub.recv_async().await {
+                Ok(s) if s.kind() == SampleKind::Put => {
+                    missing.remove(s.key_expr().as_str());
+                }
+                Ok(_) => {}
+                Err(_) => return false,
+            }
+        }
+        true
+    };
+    let done = tokio::time::timeout(timeout, wait).await;
+    match done {
+        Ok(true) => Ok(()),
+        Ok(false) => Err(LinkError::Closed(format!(
+            "liveliness subscriber on `{pattern}`"
+        ))),
+        Err(_) => Err(LinkError::timeout(
+            format!(
+                "waiting for liveliness tokens; still missing: {}",
+                missing.iter().copied().collect::<Vec<_>>().join(", ")
+            ),
+            timeout,
+        )),
+    }
+}

@@ -1,0 +1,200 @@
+//! The tank link end to end on loopback: a router (the tank) and clients (agents), each with
+//! its own session, synchronised on liveliness and matching, never on sleeps.
+
+use std::time::Duration;
+
+use shoal_link::session::{
+    CLOSE_TIMEOUT, OPEN_TIMEOUT, close, loopback_client, open, open_loopback_router,
+};
+use shoal_link::{ControlReport, Received, TankLink, TankOptions, TankServer, World};
+use shoal_msgs::{Actuation, FleetId, Key, SensorSample, ThrustCommand, VehicleId, VehicleTopic};
+
+/// A world of `n` "vehicles" whose sample carries the tick in `depth_m` and that records what
+/// it was commanded.
+struct Echo {
+    tick: u64,
+    n_ticks: u64,
+    n: usize,
+    log: Vec<Vec<Option<Received>>>,
+}
+
+impl World for Echo {
+    fn tick(&self) -> u64 {
+        self.tick
+    }
+    fn time_s(&self) -> f64 {
+        self.tick as f64 * 0.1
+    }
+    fn period_s(&self) -> f64 {
+        0.1
+    }
+    fn is_done(&self) -> bool {
+        self.tick >= self.n_ticks
+    }
+    fn sense(&mut self) -> Vec<SensorSample> {
+        (0..self.n)
+            .map(|i| SensorSample {
+                tick: self.tick,
+                t_s: self.time_s(),
+                depth_m: Some(self.tick as f64 + i as f64 / 10.0),
+                roll_rad: None,
+                pitch_rad: None,
+                yaw_rad: None,
+                roll_rate_rad_s: None,
+                pitch_rate_rad_s: None,
+                yaw_rate_rad_s: None,
+                position_ned_m: None,
+                velocity_body_m_s: None,
+            })
+            .collect()
+    }
+    fn actuate(&mut self, commands: Vec<Option<Received>>) -> Result<(), String> {
+        self.log.push(commands);
+        self.tick += 1;
+        Ok(())
+    }
+}
+
+/// An agent that answers each sample with thrust = [depth], and a report.
+async fn echo_agent(session: zenoh::Session, fleet: FleetId, id: VehicleId, answer: bool) {
+    let mut link = TankLink::declare(&session, &fleet, &id, Duration::from_secs(10))
+        .await
+        .unwrap();
+    let _token = session
+        .liveliness()
+        .declare_token(Key::vehicle(&fleet, &id, VehicleTopic::Alive).to_string())
+        .await
+        .unwrap();
+    while let Ok(Some(s)) = link.next_sample().await {
+        if !answer {
+            continue;
+        }
+        let cmd = ThrustCommand {
+            tick: s.tick,
+            t_s: s.t_s,
+            actuation: Actuation::ThrustN(vec![s.depth_m.unwrap()]),
+        };
+        let report = ControlReport {
+            wrench_body: [s.t_s; 6],
+            achieved_body: [0.0; 6],
+            saturated: [false; 6],
+            estimate: [0.0; 6],
+            rate: [0.0; 6],
+            fault: None,
+        };
+        link.send(&cmd, Some(&report)).await.unwrap();
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn lockstep_round_trips_every_tick_for_every_vehicle() {
+    let fleet = FleetId::new("t1").unwrap();
+    let ids: Vec<VehicleId> = (0..3)
+        .map(|i| VehicleId::new(format!("v{i}")).unwrap())
+        .collect();
+    let (tank, port) = open_loopback_router().await.unwrap();
+    let mut agents = Vec::new();
+    let mut sessions = Vec::new();
+    for id in &ids {
+        let s = open(loopback_client(port).unwrap(), OPEN_TIMEOUT)
+            .await
+            .unwrap();
+        sessions.push(s.clone());
+        agents.push(tokio::spawn(echo_agent(s, fleet.clone(), id.clone(), true)));
+    }
+    let mut server = TankServer::declare(&tank, &fleet, &ids, TankOptions::lockstep())
+        .await
+        .unwrap();
+    server.wait_for_agents().await.unwrap();
+    let mut world = Echo {
+        tick: 0,
+        n_ticks: 50,
+        n: 3,
+        log: Vec::new(),
+    };
+    let stats = server.run(&mut world, |_| {}).await.unwrap();
+    assert_eq!(stats.ticks, 50);
+    assert_eq!(stats.missed_deadlines, 0, "{stats:?}");
+    assert_eq!(stats.refused, 0);
+    assert_eq!(stats.latency_us.len(), 150);
+    for (k, cmds) in world.log.iter().enumerate() {
+        for (i, c) in cmds.iter().enumerate() {
+            let c = c.as_ref().expect("every vehicle answered");
+            assert_eq!(c.command.tick, k as u64);
+            assert_eq!(
+                c.command.actuation,
+                Actuation::ThrustN(vec![k as f64 + i as f64 / 10.0])
+            );
+            assert_eq!(c.report.as_ref().unwrap().wrench_body[0], k as f64 * 0.1);
+        }
+    }
+    let p50 = stats.latency_quantile_us(0.5).unwrap();
+    let p99 = stats.latency_quantile_us(0.99).unwrap();
+    assert!(p50 <= p99);
+    for a in agents {
+        a.abort();
+    }
+    for s in sessions {
+        close(s, CLOSE_TIMEOUT).await;
+    }
+    close(tank, CLOSE_TIMEOUT).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_silent_agent_misses_its_deadlines_and_the_tank_goes_on() {
+    let fleet = FleetId::new("t2").unwrap();
+    let ids = [
+        VehicleId::new("talks").unwrap(),
+        VehicleId::new("silent").unwrap(),
+    ];
+    let (tank, port) = open_loopback_router().await.unwrap();
+    let mut sessions = Vec::new();
+    for (id, answer) in ids.iter().zip([true, false]) {
+        let s = open(loopback_client(port).unwrap(), OPEN_TIMEOUT)
+            .await
+            .unwrap();
+        sessions.push(s.clone());
+        tokio::spawn(echo_agent(s, fleet.clone(), id.clone(), answer));
+    }
+    let options = TankOptions {
+        deadline: Duration::from_millis(20),
+        ..TankOptions::lockstep()
+    };
+    let mut server = TankServer::declare(&tank, &fleet, &ids, options)
+        .await
+        .unwrap();
+    server.wait_for_agents().await.unwrap();
+    let mut world = Echo {
+        tick: 0,
+        n_ticks: 5,
+        n: 2,
+        log: Vec::new(),
+    };
+    let stats = server.run(&mut world, |_| {}).await.unwrap();
+    assert_eq!(stats.missed_deadlines, 5, "{stats:?}");
+    assert!(world.log.iter().all(|c| c[0].is_some() && c[1].is_none()));
+    for s in sessions {
+        close(s, CLOSE_TIMEOUT).await;
+    }
+    close(tank, CLOSE_TIMEOUT).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn waiting_for_an_absent_agent_times_out_naming_it() {
+    let fleet = FleetId::new("t3").unwrap();
+    let ids = [VehicleId::new("ghost").unwrap()];
+    let (tank, _port) = open_loopback_router().await.unwrap();
+    let options = TankOptions {
+        startup_timeout: Duration::from_millis(300),
+        ..TankOptions::lockstep()
+    };
+    let server = TankServer::declare(&tank, &fleet, &ids, options)
+        .await
+        .unwrap();
+    let err = server.wait_for_agents().await.unwrap_err().to_string();
+    assert!(
+        err.contains("shoal/t3/ghost/alive") && err.contains("timed out"),
+        "{err}"
+    );
+    close(tank, CLOSE_TIMEOUT).await;
+}

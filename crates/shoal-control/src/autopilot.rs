@@ -431,14 +431,18 @@ impl AxisLaw {
     }
 }
 
+// One law lives for the autopilot's lifetime; the size difference costs nothing and keeps the
+// autopilot one flat value (no indirection).
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 enum SixLaw {
     Gsta(Gsta6),
     Bbsc(Bbsc6),
     /// Per-axis PID on η giving τ_η; τ = Jᵀ τ_η (+ feed-forward).
-    Pid(Box<[AxisPid; 6]>),
+    Pid([AxisPid; 6]),
 }
 
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 enum Law {
     DepthYaw { depth: AxisLaw, yaw: AxisLaw },
@@ -514,7 +518,7 @@ impl Autopilot {
                         .with_terms(config.model_terms.unwrap_or(ModelTerms::ALL))
                         .with_limits(limits),
                 ),
-                ControllerKind::Pid => SixLaw::Pid(Box::new(std::array::from_fn(|i| {
+                ControllerKind::Pid => SixLaw::Pid(std::array::from_fn(|i| {
                     let model = AxisModel::from_vehicle(vehicle, i, InertiaModel::WithAddedMass);
                     // Feed-forward is applied on the 6-vector (body frame), not per axis.
                     let opts = PidOptions {
@@ -522,7 +526,7 @@ impl Autopilot {
                         ..config.pid
                     };
                     AxisPid::new(g.pid.axis(i), model, axis::is_angle(i)).with_options(opts)
-                }))),
+                })),
             }),
         };
         let est = &config.estimator;

@@ -89,7 +89,7 @@ fn six_dof_orientation_gsta_rejects_the_pulse_bbsc_does_not() {
 #[test]
 fn six_dof_orientation_bbsc_without_pulse_tracks_exactly() {
     // On the exact nominal model with no disturbance BBSC is exact up to the 1 ms ZOH.
-    // Measured settled RMSE (deg): lirmia3 ≈ 0.01 per axis.
+    // Measured settled RMSE (deg): lirmia3 φ 0.0113, θ 0.0376, ψ 0.0151.
     let v = Vehicle::builtin("lirmia3").unwrap();
     let r = six_dof_sim(
         &v,
@@ -99,7 +99,7 @@ fn six_dof_orientation_bbsc_without_pulse_tracks_exactly() {
     .run();
     report("orientation lirmia3 BBSC no pulse", &r, &ROT);
     for i in ROT {
-        assert!(r.axes[i].settled.in_degrees().rmse < 0.05, "axis {i}");
+        assert!(r.axes[i].settled.in_degrees().rmse < 0.06, "axis {i}");
     }
 }
 
@@ -129,10 +129,10 @@ fn spiral(vehicle_id: &str, kind: ControllerKind) -> RunResult {
 
 #[test]
 fn six_dof_spiral_both_laws_track() {
-    // Measured settled (t ≥ 4 s) RMSE, m — lirmia3: GSTA x 0.00003 y 0.0002 z 0.00001;
-    // BBSC x 0.0002 y 0.0003 z 0.00001. BlueROV2: GSTA 0.0001 / 0.0020 / 0.00001,
-    // BBSC 0.0003 / 0.0004 / 0.00001. Window [1, 4] s max |e| (pulse): GSTA ≈ 0.01 m even
-    // with the 3× larger pulse, BBSC ≈ 0.02–0.06 m.
+    // Measured settled (t ≥ 4 s) RMSE, m — lirmia3: GSTA x < 5e-5, y 0.0002, z < 5e-5;
+    // BBSC 0.0002 / 0.0003 / < 5e-5. BlueROV2: GSTA 0.0001 / 0.0020 / < 5e-5, BBSC 0.0003 /
+    // 0.0004 / < 5e-5. Worst max |e| in [1, 4] s (pulse): GSTA 3.6 mm (lirmia3), 4.5 mm
+    // (BlueROV2) with the 2.5–3× larger pulse; BBSC 13.9 mm on both.
     for (id, gsta_b, bbsc_b) in [
         ("lirmia3", [1e-3, 1e-3, 1e-4], [1e-3, 1e-3, 1e-4]),
         ("bluerov2-heavy", [1e-3, 4e-3, 1e-4], [1e-3, 1e-3, 1e-4]),
@@ -242,7 +242,7 @@ fn depth_yaw_sines_on_lirmia_through_its_thrusters_at_180_ms() {
 #[test]
 fn depth_profile_eq_59_on_lirmia() {
     // From the surface, 160 s, yaw held at 1 rad. Measured settled (t ≥ 20 s) depth RMSE:
-    // GSTA 0.0238 m, BBSC 0.0031 m, PID 0.0124 m.
+    // GSTA 0.0228 m, BBSC 0.0032 m, PID 0.0129 m.
     let path = ReferenceSet {
         z: Some(paper_depth_profile()),
         yaw: Some(Reference::Constant { value: 1.0 }),

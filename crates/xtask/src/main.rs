@@ -8,8 +8,15 @@
 
 use std::process::{Command, ExitCode};
 
-/// Debian packages the workspace needs: the SDP solver (clarabel) links OpenBLAS and gfortran.
-const DEBIAN_PACKAGES: &[&str] = &["libopenblas-dev", "libgfortran-12-dev", "pkg-config"];
+/// Debian packages the workspace needs: the SDP solver (clarabel) links OpenBLAS and gfortran;
+/// `shoal run --out` draws plot text with DejaVu Sans, loaded at run time (without it the plots
+/// have no text).
+const DEBIAN_PACKAGES: &[&str] = &[
+    "libopenblas-dev",
+    "libgfortran-12-dev",
+    "pkg-config",
+    "fonts-dejavu-core",
+];
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -170,9 +170,7 @@ fn a_malformed_scenario_fails_with_file_line_and_field() {
     assert!(!out.status.success());
     assert!(out.stdout.is_empty(), "nothing on stdout for a failed run");
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        stderr.contains("bad.toml:13:1: sead: unknown field `sead`"),
-        "{stderr}"
-    );
+    let want = format!("bad.toml:{line}:1: sead: unknown field `sead`, expected one of");
+    assert!(stderr.contains(&want), "want `{want}` in: {stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }

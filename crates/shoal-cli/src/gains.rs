@@ -349,10 +349,15 @@ fn row(label: &str, value: &str) -> String {
 }
 
 fn point_rows(point: &GstaLmiPoint) -> String {
-    let margin = if point.max_eig_w <= 0.0 {
-        "(<= 0: LMI holds)"
+    let margin = if point.max_eig_w <= -point.w_rounding {
+        "(<= 0: LMI holds)".to_owned()
+    } else if point.max_eig_w <= 0.0 {
+        format!(
+            "(within its rounding error {}: not verified)",
+            num(point.w_rounding)
+        )
     } else {
-        "(> 0: LMI violated)"
+        "(> 0: LMI violated)".to_owned()
     };
     let mut text = String::new();
     text += &row("k1", &num(point.k1));

@@ -458,13 +458,12 @@ impl Failsafe {
                 }
                 return out;
             }
-            Event::Operator(cmd) => {
-                self.update_faults(before, &mut out);
-                self.operator(cmd, &mut out);
-                return out;
-            }
+            Event::Operator(_) => {}
         }
         self.update_faults(before, &mut out);
+        if let Event::Operator(cmd) = event {
+            self.operator(cmd, &mut out);
+        }
         self.timers(&mut out);
         out
     }

@@ -117,8 +117,8 @@ pub struct Header {
     pub sender: NodeId,
     /// Strictly increasing per sender and key, starting at 1 (see [`crate::SequenceGuard`]).
     pub seq: u64,
-    /// Fleet time the message refers to, s: sim time in lockstep, seconds since the fleet
-    /// epoch in real time.
+    /// Fleet time the message refers to, s: the tank's sim time in lockstep (as on the `clock`
+    /// key), Unix time in real-time deployments.
     pub t_s: f64,
 }
 

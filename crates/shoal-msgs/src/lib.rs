@@ -28,6 +28,7 @@
 
 pub mod envelope;
 pub mod error;
+pub mod examples;
 pub mod id;
 pub mod inbox;
 pub mod keys;

@@ -16,14 +16,24 @@ fn main() {
         for (a, m) in &v.axes {
             println!(
                 "{:<22} {:<6} rmse {:>9.4} {:<3} max {:>9.4} sat {:>6.2} s chat {:>9.1}",
-                v.id, a.as_str(), m.rmse, m.unit.as_str(), m.max_abs, m.saturated_s, m.chattering
+                v.id,
+                a.as_str(),
+                m.rmse,
+                m.unit.as_str(),
+                m.max_abs,
+                m.saturated_s,
+                m.chattering
             );
         }
         if let Some(f) = &v.failsafe {
             println!("{:<22} failsafe: {}", v.id, f.reason);
         }
     }
-    println!("collisions: {}, wall {:.2} s", sum.collisions.len(), sum.wall_time_s);
+    println!(
+        "collisions: {}, wall {:.2} s",
+        sum.collisions.len(),
+        sum.wall_time_s
+    );
     if let Some(dir) = out {
         shoal_scenario::output::write_all(std::path::Path::new(&dir), &s, &run, &sum, "quick")
             .unwrap_or_else(|e| panic!("{e}"));

@@ -57,15 +57,16 @@ impl Scenario {
                 file: file.to_path_buf(),
                 line,
                 column,
-                field: e.span().and_then(|_| fields.path_at(offset)).map(String::from),
+                field: e
+                    .span()
+                    .and_then(|_| fields.path_at(offset))
+                    .map(String::from),
                 message: e.message().trim().to_string(),
             }
         })?;
         let invalid = |p: Problem| ScenarioError::Invalid {
             file: file.to_path_buf(),
-            line: fields
-                .offset_of(&p.field)
-                .map(|o| line_column(text, o).0),
+            line: fields.offset_of(&p.field).map(|o| line_column(text, o).0),
             field: p.field,
             message: p.message,
         };

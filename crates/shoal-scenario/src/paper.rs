@@ -48,7 +48,11 @@ pub const PAPER_RMSE: &[PaperRmse] = &[
 ];
 
 /// The paper's RMSE for one experiment, axis and controller, if it gives one.
-pub fn paper_rmse(experiment: PaperExperiment, axis: Axis, controller: ControllerKind) -> Option<f64> {
+pub fn paper_rmse(
+    experiment: PaperExperiment,
+    axis: Axis,
+    controller: ControllerKind,
+) -> Option<f64> {
     PAPER_RMSE
         .iter()
         .find(|r| r.experiment == experiment && r.axis == axis && r.controller == controller)

@@ -115,7 +115,7 @@ enum Law {
     Closed {
         autopilot: Box<Autopilot>,
         mode: TrackingMode,
-        path: ReferenceSet,
+        path: Box<ReferenceSet>,
     },
     OpenLoop(OpenLoopSpec),
 }
@@ -176,7 +176,7 @@ impl VehicleController {
                 Law::Closed {
                     autopilot: Box::new(autopilot),
                     mode,
-                    path: reference_set(spec),
+                    path: Box::new(reference_set(spec)),
                 }
             }
         };
@@ -326,7 +326,8 @@ pub fn reference(axis: Axis, p: &PathSpec) -> Reference {
         } => Reference::Sine {
             offset: offset * k,
             amplitude: amplitude * k,
-            period_s: period_s.unwrap_or_else(|| std::f64::consts::TAU / omega_rad_s.unwrap_or(1.0)),
+            period_s: period_s
+                .unwrap_or_else(|| std::f64::consts::TAU / omega_rad_s.unwrap_or(1.0)),
             phase_rad: phase_deg.to_radians(),
         },
         PathSpec::Ramp {
@@ -427,7 +428,8 @@ impl Run {
         let mut worlds = Vec::new();
         let mut controllers = Vec::new();
         for &controller in &spec.controllers {
-            let mut tank = Tank::new(spec.tank).map_err(|e| invalid("tank".into(), e.to_string()))?;
+            let mut tank =
+                Tank::new(spec.tank).map_err(|e| invalid("tank".into(), e.to_string()))?;
             let mut lanes = Vec::new();
             for (i, (v, params)) in spec.vehicles.iter().zip(&scenario.models).enumerate() {
                 let id = scenario.vehicle_id(i, controller);
@@ -450,8 +452,14 @@ impl Run {
                 let index = tank
                     .add_vehicle(ts)
                     .map_err(|e| invalid(format!("vehicles[{i}].initial"), e.to_string()))?;
-                let ctl = VehicleController::new(id.clone(), controller, v, &vehicle, spec.control_period_s)
-                    .map_err(|m| invalid(format!("vehicles[{i}]"), m))?;
+                let ctl = VehicleController::new(
+                    id.clone(),
+                    controller,
+                    v,
+                    &vehicle,
+                    spec.control_period_s,
+                )
+                .map_err(|m| invalid(format!("vehicles[{i}]"), m))?;
                 let tracked: Vec<Axis> = if controller == ControllerKind::OpenLoop {
                     Vec::new()
                 } else {
@@ -553,9 +561,13 @@ impl Run {
                     message: e.to_string(),
                 };
                 if a.thrust_n.is_empty() {
-                    w.tank.set_wrench(lane.index, a.achieved_body).map_err(run_err)?;
+                    w.tank
+                        .set_wrench(lane.index, a.achieved_body)
+                        .map_err(run_err)?;
                 } else {
-                    w.tank.set_thrust(lane.index, &a.thrust_n).map_err(run_err)?;
+                    w.tank
+                        .set_thrust(lane.index, &a.thrust_n)
+                        .map_err(run_err)?;
                 }
                 if let (Some(reason), None) = (&a.fault, &lane.failsafe) {
                     lane.failsafe = Some(FailsafeReport {
@@ -676,7 +688,11 @@ impl Run {
             transport,
             sim_time_s: sim,
             wall_time_s,
-            realtime_factor: if wall_time_s > 0.0 { sim / wall_time_s } else { 0.0 },
+            realtime_factor: if wall_time_s > 0.0 {
+                sim / wall_time_s
+            } else {
+                0.0
+            },
             ticks: self.tick,
             missed_deadlines: self.missed_deadlines,
             collisions: self.collisions.clone(),

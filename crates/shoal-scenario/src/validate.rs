@@ -20,7 +20,10 @@ fn finite(field: &str, x: f64) -> Check {
     if x.is_finite() {
         Ok(())
     } else {
-        Err(Problem::new(field, format!("must be a finite number, got {x}")))
+        Err(Problem::new(
+            field,
+            format!("must be a finite number, got {x}"),
+        ))
     }
 }
 
@@ -226,10 +229,7 @@ fn vehicle(i: usize, v: &VehicleSpec, s: &ScenarioSpec) -> Check {
 }
 
 fn names(cs: &[ControllerKind]) -> String {
-    cs.iter()
-        .map(|c| c.as_str())
-        .collect::<Vec<_>>()
-        .join(", ")
+    cs.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(", ")
 }
 
 fn path(field: &str, axis: Axis, p: &PathSpec) -> Check {
@@ -270,10 +270,7 @@ fn path(field: &str, axis: Axis, p: &PathSpec) -> Check {
                     sub("omega_rad_s"),
                     "give either period_s or omega_rad_s, not both",
                 )),
-                (None, None) => Err(Problem::new(
-                    field,
-                    "a sine needs period_s or omega_rad_s",
-                )),
+                (None, None) => Err(Problem::new(field, "a sine needs period_s or omega_rad_s")),
             }
         }
         PathSpec::Ramp {
@@ -347,10 +344,7 @@ pub fn vehicle_against_model(
 ) -> Check {
     let f = |rest: &str| format!("vehicles[{i}].{rest}");
     let thrusters = ThrusterSet::from_params(&params.thrusters);
-    let closed = s
-        .controllers
-        .iter()
-        .any(|c| *c != ControllerKind::OpenLoop);
+    let closed = s.controllers.iter().any(|c| *c != ControllerKind::OpenLoop);
     if closed {
         for axis in v.path.keys() {
             if v.actuator == Actuator::Thrusters && !thrusters.actuated[axis.index()] {
@@ -362,7 +356,8 @@ pub fn vehicle_against_model(
                     ),
                 ));
             }
-            if matches!(axis, Axis::X | Axis::Y) && !v.ideal_sensors && !v.sensors.position.enabled {
+            if matches!(axis, Axis::X | Axis::Y) && !v.ideal_sensors && !v.sensors.position.enabled
+            {
                 return Err(Problem::new(
                     f(&format!("path.{axis}")),
                     format!(

@@ -22,11 +22,13 @@ fn vehicles_driven_at_each_other_collide_and_it_is_reported() {
     let hits: Vec<_> = summary
         .collisions
         .iter()
-        .filter(|c| {
-            (c.a == "north" && c.b == "south") || (c.a == "south" && c.b == "north")
-        })
+        .filter(|c| (c.a == "north" && c.b == "south") || (c.a == "south" && c.b == "north"))
         .collect();
-    assert!(!hits.is_empty(), "no vehicle–vehicle collision: {:?}", summary.collisions);
+    assert!(
+        !hits.is_empty(),
+        "no vehicle–vehicle collision: {:?}",
+        summary.collisions
+    );
     let c = hits[0];
     assert!(c.impulse > 0.0 && c.t_s > 0.0 && c.t_s < 12.0, "{c:?}");
     // They were 4 m apart nose to nose (hull 0.6 m): they cannot meet in the first second.
@@ -36,7 +38,10 @@ fn vehicles_driven_at_each_other_collide_and_it_is_reported() {
     let lanes: Vec<_> = run.lanes().collect();
     let last_n = lanes[0].trace.last().unwrap().truth.eta[0];
     let last_s = lanes[1].trace.last().unwrap().truth.eta[0];
-    assert!(last_n - last_s > 0.5, "hulls interpenetrate: x = {last_n} and {last_s}");
+    assert!(
+        last_n - last_s > 0.5,
+        "hulls interpenetrate: x = {last_n} and {last_s}"
+    );
     for v in &summary.vehicles {
         assert_eq!(v.controller, ControllerKind::OpenLoop);
         assert!(v.axes.is_empty());
@@ -64,5 +69,9 @@ fn open_loop_thrust_steps_move_the_vehicle_as_commanded() {
     // port: N = Σ y·F_x with F_x along +x: starboard (y = +0.25) pushes back → positive N.
     let yaw_rate = at(29.0).truth.nu[5];
     assert!(yaw_rate > 0.05, "yaw rate {yaw_rate}");
-    assert!(at(25.0).achieved_body[5] > 2.4, "{:?}", at(25.0).achieved_body);
+    assert!(
+        at(25.0).achieved_body[5] > 2.4,
+        "{:?}",
+        at(25.0).achieved_body
+    );
 }

@@ -16,7 +16,9 @@ fn scenario_path(name: &str) -> PathBuf {
 
 fn run(name: &str, seed: Option<u64>) -> RunSummary {
     let s = Scenario::load(scenario_path(name)).unwrap_or_else(|e| panic!("{e}"));
-    let mut r = Run::new(&s, seed).unwrap_or_else(|e| panic!("{e}")).with_trace(false);
+    let mut r = Run::new(&s, seed)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .with_trace(false);
     r.run_to_end(|_, _| {}).unwrap_or_else(|e| panic!("{e}"));
     r.summary(Transport::Direct, 0.0)
 }
@@ -101,7 +103,11 @@ fn depth_sine_beats_table3() {
 fn depth_profile_is_tracked() {
     let s = run("depth-profile", None);
     assert_stable(&s, lirmia_bound);
-    for c in [ControllerKind::Gsta, ControllerKind::Bbsc, ControllerKind::Pid] {
+    for c in [
+        ControllerKind::Gsta,
+        ControllerKind::Bbsc,
+        ControllerKind::Pid,
+    ] {
         let z = s.by_controller(c).unwrap().axes[&Axis::Z];
         assert!(z.rmse < 0.1, "{c} depth RMSE {}", z.rmse);
     }
@@ -168,7 +174,16 @@ fn same_seed_gives_bit_identical_metrics() {
         s.vehicles
             .iter()
             .flat_map(|v| v.axes.values())
-            .flat_map(|m| [m.rmse, m.iae, m.max_abs, m.effort, m.chattering, m.saturated_s])
+            .flat_map(|m| {
+                [
+                    m.rmse,
+                    m.iae,
+                    m.max_abs,
+                    m.effort,
+                    m.chattering,
+                    m.saturated_s,
+                ]
+            })
             .map(f64::to_bits)
             .collect()
     };

@@ -22,7 +22,10 @@ fn a_real_summary_validates_against_the_contract() {
         run.run_to_end(|_, _| {}).unwrap();
         let summary = run.summary(Transport::Direct, 0.5);
         let value = serde_json::to_value(&summary).unwrap();
-        let errors: Vec<String> = validator.iter_errors(&value).map(|e| e.to_string()).collect();
+        let errors: Vec<String> = validator
+            .iter_errors(&value)
+            .map(|e| e.to_string())
+            .collect();
         assert!(errors.is_empty(), "{name}: {errors:?}\n{value:#}");
     }
 }

@@ -33,7 +33,10 @@ fn err(text: &str) -> String {
 #[test]
 fn the_good_file_loads() {
     let s = Scenario::parse(GOOD, Path::new("scenarios/x.toml")).unwrap();
-    assert_eq!(s.vehicle_id(0, shoal_scenario::ControllerKind::Bbsc), "a-bbsc");
+    assert_eq!(
+        s.vehicle_id(0, shoal_scenario::ControllerKind::Bbsc),
+        "a-bbsc"
+    );
 }
 
 #[test]
@@ -47,9 +50,15 @@ fn an_unknown_key_is_an_error_with_file_line_and_field() {
 
 #[test]
 fn an_unknown_key_in_a_vehicle_names_the_vehicle() {
-    let text = GOOD.replace("model = \"lirmia3\"", "model = \"lirmia3\"\ncolour = \"yellow\"");
+    let text = GOOD.replace(
+        "model = \"lirmia3\"",
+        "model = \"lirmia3\"\ncolour = \"yellow\"",
+    );
     let e = err(&text);
-    assert!(e.starts_with("scenarios/x.toml:14:1: vehicles[0].colour: unknown field `colour`"), "{e}");
+    assert!(
+        e.starts_with("scenarios/x.toml:14:1: vehicles[0].colour: unknown field `colour`"),
+        "{e}"
+    );
     assert!(e.contains("vehicles[0].colour"), "{e}");
 }
 
@@ -126,7 +135,11 @@ fn semantic_errors_are_precise() {
 fn a_missing_file_names_it() {
     let e = Scenario::load("scenarios/does-not-exist.toml").unwrap_err();
     assert!(matches!(e, ScenarioError::Io { .. }));
-    assert!(e.to_string().starts_with("scenarios/does-not-exist.toml: cannot read"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("scenarios/does-not-exist.toml: cannot read"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -120,9 +120,9 @@ pub fn draw(path: &Path, panels: &[Panel<'_>]) -> Result<(), String> {
                 .map_err(|e| e.to_string())?;
             if text {
                 let c = s.color;
-                drawn
-                    .label(s.label)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                drawn.label(s.label).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
             }
         }
         if text {

@@ -83,7 +83,10 @@ pub fn markdown(
             "Beside the paper's {t} (real LIRMIA III). Ours is simulated: estimated hydrodynamics, modelled sensors and pushes (see the scenario file).\n"
         );
     } else if spec.paper.is_some() {
-        let _ = writeln!(md, "The paper shows this experiment as a figure only (no RMSE).\n");
+        let _ = writeln!(
+            md,
+            "The paper shows this experiment as a figure only (no RMSE).\n"
+        );
     }
     let controllers: Vec<ControllerKind> = spec
         .controllers
@@ -107,7 +110,11 @@ pub fn markdown(
         for &axis in vs.path.keys() {
             let _ = write!(md, "| {} | {axis} |", vs.id);
             for &c in &controllers {
-                let _ = write!(md, " {} |", fmt(rmse_of(scenario, summary, v, c, axis), axis));
+                let _ = write!(
+                    md,
+                    " {} |",
+                    fmt(rmse_of(scenario, summary, v, c, axis), axis)
+                );
             }
             if paper_cols {
                 let exp = spec.paper.expect("paper_cols implies paper");
@@ -157,7 +164,11 @@ pub fn markdown(
     } else {
         let _ = writeln!(md, "| t (s) | a | b | impulse (N·s) |\n|---:|---|---|---:|");
         for c in &summary.collisions {
-            let _ = writeln!(md, "| {:.2} | {} | {} | {:.3} |", c.t_s, c.a, c.b, c.impulse);
+            let _ = writeln!(
+                md,
+                "| {:.2} | {} | {} | {:.3} |",
+                c.t_s, c.a, c.b, c.impulse
+            );
         }
         md.push('\n');
     }

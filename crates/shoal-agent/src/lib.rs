@@ -9,14 +9,29 @@
 //! - [`mission`]: path-assignment validation (ack / nack with a reason) and progress.
 //! - [`path`]: evaluation of wire references and their bounds.
 //!
-//! The Zenoh shell (a later step) owns the sessions and timers: it decodes payloads through
-//! [`shoal_msgs::Inbox`], turns them into [`failsafe::Event`]s and [`mission::Mission`]
-//! calls, and publishes what comes back.
+//! - [`control`]: the control stack (sensor hold, autopilot, thrust allocation) toward targets.
+//! - [`agent`]: [`Agent`], the whole agent's logic: the stack, the failsafe machine and the
+//!   mission wired together, still without I/O.
+//!
+//! The imperative shell:
+//!
+//! - [`hal`]: [`hal::Hardware`], sensors in and thrusters out (the Zenoh tank link is one).
+//! - [`node`]: [`node::Node`], the Zenoh shell: it owns the session and the timers, decodes
+//!   payloads through [`shoal_msgs::Inbox`], feeds the [`Agent`] and publishes what comes back,
+//!   clocked by the sensor stream (lockstep) or by its own timer (real time).
 
+pub mod agent;
+pub mod control;
 pub mod error;
 pub mod failsafe;
+pub mod hal;
 pub mod mission;
+pub mod node;
 pub mod path;
+
+pub use agent::{Agent, Step};
+pub use control::{ControlStack, Output};
+pub use node::{Node, NodeConfig, NodeReport, Stop, Timing};
 
 pub use error::Error;
 pub use failsafe::{

@@ -1,0 +1,209 @@
+//! The agent's Zenoh shell on loopback, with an in-memory hardware: real-time loop on its own
+//! timer, path assignment by query (ack and nack), failsafe transitions published, liveliness.
+
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use shoal_agent::hal::{HalError, Hardware};
+use shoal_agent::{
+    Agent, ControlStack, FailsafeConfig, MissionConfig, Node, NodeConfig, Response, Step, Timing,
+};
+use shoal_control::{Autopilot, AutopilotConfig, ControllerKind};
+use shoal_dynamics::{ThrusterSet, Vehicle, VehicleParams};
+use shoal_link::session::{self, CLOSE_TIMEOUT, OPEN_TIMEOUT};
+use shoal_msgs::{
+    Ack, FailsafeCause, FailsafeMode, FailsafeTransition, FleetId, Freshness, Key, MissionId,
+    NackReason, NodeId, PathAssignment, PathAxes, Reference, SensorSample, Sequencer, VehicleId,
+    VehicleTopic, decode, encode,
+};
+use tokio::sync::mpsc;
+
+struct Mock {
+    samples: mpsc::Receiver<SensorSample>,
+    steps: mpsc::UnboundedSender<Step>,
+}
+
+impl Hardware for Mock {
+    async fn next_sample(&mut self) -> Result<Option<SensorSample>, HalError> {
+        Ok(self.samples.recv().await)
+    }
+    async fn actuate(&mut self, step: &Step) -> Result<(), HalError> {
+        self.steps
+            .send(step.clone())
+            .map_err(|_| HalError("test receiver gone".into()))
+    }
+}
+
+fn wall() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64()
+}
+
+fn sample(t_s: f64) -> SensorSample {
+    SensorSample {
+        tick: 0,
+        t_s,
+        depth_m: Some(1.0),
+        roll_rad: Some(0.0),
+        pitch_rad: Some(0.0),
+        yaw_rad: Some(0.5),
+        roll_rate_rad_s: None,
+        pitch_rate_rad_s: None,
+        yaw_rate_rad_s: Some(0.0),
+        position_ned_m: None,
+        velocity_body_m_s: None,
+    }
+}
+
+async fn ask(shore: &zenoh::Session, key: &str, bytes: Vec<u8>) -> Ack {
+    let replies = shore
+        .get(key)
+        .payload(bytes)
+        .timeout(Duration::from_secs(5))
+        .await
+        .unwrap();
+    let reply = tokio::time::timeout(Duration::from_secs(5), replies.recv_async())
+        .await
+        .expect("a reply in time")
+        .expect("a reply");
+    decode::<Ack>(&reply.result().unwrap().payload().to_bytes())
+        .unwrap()
+        .body
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn real_time_agent_over_zenoh() {
+    let fleet = FleetId::new("rt").unwrap();
+    let id = VehicleId::new("auv1").unwrap();
+    let (router, port) = session::open_loopback_router().await.unwrap();
+    let vs = session::open(session::loopback_client(port).unwrap(), OPEN_TIMEOUT)
+        .await
+        .unwrap();
+    let shore = session::open(session::loopback_client(port).unwrap(), OPEN_TIMEOUT)
+        .await
+        .unwrap();
+
+    let vehicle = Vehicle::new(VehicleParams::builtin("lirmia3").unwrap());
+    let mut cfg = AutopilotConfig::paper_depth_yaw(ControllerKind::Bbsc);
+    cfg.period_s = 0.02;
+    let stack = ControlStack::new(
+        Autopilot::new(cfg, &vehicle).unwrap(),
+        Some(ThrusterSet::from_params(&vehicle.params.thrusters)),
+    );
+    let failsafe = FailsafeConfig {
+        sensor_timeout_s: 0.3,
+        on_sensor_timeout: Response::Stop,
+        ..FailsafeConfig::default()
+    };
+    let agent = Agent::new(stack, failsafe, MissionConfig::default(), wall()).unwrap();
+    let (sample_tx, samples) = mpsc::channel(64);
+    let (steps, mut step_rx) = mpsc::unbounded_channel();
+    let config = NodeConfig {
+        fleet: fleet.clone(),
+        vehicle: id.clone(),
+        timing: Timing::RealTime,
+        period_s: 0.02,
+        state_period_s: 0.1,
+        telemetry_period_s: 0.5,
+        freshness: Freshness::default(),
+    };
+
+    // The shore watches failsafe transitions and the token before the agent exists.
+    let fs_key = Key::vehicle(&fleet, &id, VehicleTopic::Failsafe).to_string();
+    let fs_sub = shore.declare_subscriber(fs_key).await.unwrap();
+    let alive_key = Key::vehicle(&fleet, &id, VehicleTopic::Alive).to_string();
+    let node = Node::declare(&vs, config, agent, Mock { samples, steps })
+        .await
+        .unwrap();
+    shoal_link::wait_alive(
+        &shore,
+        &alive_key,
+        std::slice::from_ref(&alive_key),
+        Duration::from_secs(10),
+    )
+    .await
+    .unwrap();
+    // A first sample is queued before the loop starts, so that the sensor watchdog's first
+    // event is a reading however long the startup took.
+    sample_tx.send(sample(wall())).await.unwrap();
+    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let task = tokio::spawn(node.run(async move {
+        let _ = stop_rx.await;
+    }));
+
+    // Sensors for a while: the timer drives commands.
+    for _ in 0..10 {
+        sample_tx.send(sample(wall())).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let mut n = 0;
+    while let Ok(s) = step_rx.try_recv() {
+        assert!(matches!(&s.command.actuation, shoal_msgs::Actuation::ThrustN(f) if f.len() == 4));
+        n += 1;
+    }
+    assert!(n >= 3, "the real-time loop commanded {n} times in 200 ms");
+
+    // A path: accepted; one on an axis LIRMIA III cannot drive: refused, with the reason.
+    let path_key = Key::vehicle(&fleet, &id, VehicleTopic::Path).to_string();
+    let mut seq = Sequencer::new(NodeId::shore());
+    let now = wall();
+    let good = PathAssignment {
+        mission_id: MissionId::new("dive").unwrap(),
+        start_epoch_s: now + 0.5,
+        duration_s: 10.0,
+        axes: PathAxes {
+            z: Some(Reference::Constant { value: 1.5 }),
+            yaw: Some(Reference::Constant { value: 0.5 }),
+            ..PathAxes::default()
+        },
+    };
+    let ack = ask(&shore, &path_key, encode(&seq.next(now), &good).unwrap()).await;
+    assert!(ack.accepted, "{ack:?}");
+    let mut bad = good.clone();
+    bad.axes.roll = Some(Reference::Constant { value: 0.3 });
+    let ack = ask(&shore, &path_key, encode(&seq.next(now), &bad).unwrap()).await;
+    assert_eq!(ack.reason, Some(NackReason::UnsupportedAxis), "{ack:?}");
+    // A replayed request (old sequence number) is refused as such.
+    let ack = ask(&shore, &path_key, encode(&seq_at(1, now), &good).unwrap()).await;
+    assert_eq!(ack.reason, Some(NackReason::Replayed), "{ack:?}");
+
+    // Sensors stop: within the timeout the agent stops itself and says so on `failsafe`.
+    let t = Instant::now();
+    let fs = tokio::time::timeout(Duration::from_secs(5), fs_sub.recv_async())
+        .await
+        .expect("a failsafe transition in time")
+        .unwrap();
+    let tr: FailsafeTransition = decode(&fs.payload().to_bytes()).unwrap().body;
+    assert_eq!(
+        (tr.from, tr.to, tr.cause),
+        (
+            FailsafeMode::Nominal,
+            FailsafeMode::Stopped,
+            FailsafeCause::SensorTimeout
+        )
+    );
+    assert!(t.elapsed() < Duration::from_secs(2));
+
+    let _ = stop_tx.send(());
+    let (report, _) = task.await.unwrap().unwrap();
+    assert_eq!(report.path_requests, 3);
+    assert_eq!(report.paths_accepted, 1);
+    assert!(
+        report
+            .transitions
+            .iter()
+            .any(|t| t.cause == FailsafeCause::SensorTimeout)
+    );
+    for s in [vs, shore, router] {
+        session::close(s, CLOSE_TIMEOUT).await;
+    }
+}
+
+fn seq_at(seq: u64, t_s: f64) -> shoal_msgs::Header {
+    shoal_msgs::Header {
+        sender: NodeId::shore(),
+        seq,
+        t_s,
+    }
+}

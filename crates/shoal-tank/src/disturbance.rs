@@ -413,7 +413,7 @@ mod tests {
         assert_eq!(dead, [false; 3]);
         let env = environment_at(&ds, 3.5, &mut dead);
         assert_eq!(dead, [false, true, false]);
-        assert_relative_eq!(env.current_ned_m_s.y, 0.05 + 0.2 * (0.35 * std::f64::consts::TAU).sin());
+        assert_relative_eq!(env.current_ned_m_s.y, 0.05 + 0.2 * (3.5 / 20.0 * std::f64::consts::TAU).sin());
         let env = environment_at(&ds, 0.5, &mut dead);
         assert_eq!(env.extra_buoyancy_n, 7.9);
         assert_eq!(dead, [false; 3]);

@@ -16,12 +16,11 @@ pub(crate) fn vertical_half_extent(row: &Vector3<f64>, half: &Vector3<f64>) -> f
     row.x.abs() * half.x + row.y.abs() * half.y + row.z.abs() * half.z
 }
 
-/// Fraction of the hull's (world-vertical) height below the surface z = 0, in [0, 1]; the box
-/// is centred on the body origin.
+/// Fraction of the hull's (world-vertical) height below the surface z = 0, in [0, 1], for a box
+/// centred on the body origin at depth `z` with vertical half extent `e`.
 #[inline]
-pub(crate) fn submerged_fraction(eta: &Vector6<f64>, half: &Vector3<f64>) -> f64 {
-    let e = vertical_half_extent(&down_row(eta), half);
-    ((eta[2] + e) / (2.0 * e)).clamp(0.0, 1.0)
+pub(crate) fn submerged_fraction(z: f64, e: f64) -> f64 {
+    ((z + e) / (2.0 * e)).clamp(0.0, 1.0)
 }
 
 /// World-axis half extents of a box of half-sizes `half` rotated by R (body → NED), i.e. of its
@@ -35,10 +34,14 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
+    fn fraction(eta: &Vector6<f64>, half: &Vector3<f64>) -> f64 {
+        submerged_fraction(eta[2], vertical_half_extent(&down_row(eta), half))
+    }
+
     #[test]
     fn fraction_of_a_level_hull() {
         let half = Vector3::new(0.3, 0.35, 0.15);
-        let at = |z: f64| submerged_fraction(&Vector6::new(0.0, 0.0, z, 0.0, 0.0, 1.0), &half);
+        let at = |z: f64| fraction(&Vector6::new(0.0, 0.0, z, 0.0, 0.0, 1.0), &half);
         assert_relative_eq!(at(1.0), 1.0);
         assert_relative_eq!(at(0.15), 1.0);
         assert_relative_eq!(at(0.0), 0.5);
@@ -49,8 +52,8 @@ mod tests {
     #[test]
     fn rolled_hull_sticks_out_further() {
         let half = Vector3::new(0.3, 0.35, 0.15);
-        let level = submerged_fraction(&Vector6::new(0.0, 0.0, 0.1, 0.0, 0.0, 0.0), &half);
-        let rolled = submerged_fraction(&Vector6::new(0.0, 0.0, 0.1, 0.5, 0.0, 0.0), &half);
+        let level = fraction(&Vector6::new(0.0, 0.0, 0.1, 0.0, 0.0, 0.0), &half);
+        let rolled = fraction(&Vector6::new(0.0, 0.0, 0.1, 0.5, 0.0, 0.0), &half);
         assert!(rolled < level);
         let r = shoal_dynamics::kinematics::rotation(0.5, 0.0, 0.0);
         assert_relative_eq!(

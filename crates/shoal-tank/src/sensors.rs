@@ -28,6 +28,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
 use shoal_dynamics::{State, wrap_angle};
 
 /// One sensor channel's error model.
@@ -314,7 +316,13 @@ impl SensorSuite {
             t_s,
             yaw_rad: c[Channel::Yaw as usize]
                 .read(tick, [eta[5]])
-                .map(|[y]| wrap_angle(y)),
+                .map(|[y]| {
+                    if y > -PI && y <= PI {
+                        y
+                    } else {
+                        wrap_angle(y)
+                    }
+                }),
             yaw_rate_rad_s: c[Channel::YawRate as usize].read(tick, [nu[5]]).map(|[r]| r),
             roll_pitch_rad: c[Channel::RollPitch as usize].read(tick, [eta[3], eta[4]]),
             depth_m: c[Channel::Depth as usize].read(tick, [eta[2]]).map(|[z]| z),

@@ -152,6 +152,8 @@ struct Slot {
     disturbances: Vec<Disturbance>,
     dead: Vec<bool>,
     half: Vector3<f64>,
+    /// Bounding-sphere radius of the hull, |half|.
+    radius: f64,
     r_g: Vector3<f64>,
     inertia: Vector3<f64>,
     mass: f64,
@@ -165,6 +167,8 @@ struct Slot {
 struct Plan {
     tau: Vector6<f64>,
     env: Environment,
+    /// Half the hull's vertical extent at the current attitude.
+    vertical_extent: f64,
     /// RK4 target ([`Coupling::Rk4`]) or the current state ([`Coupling::RapierForces`]).
     target: State,
     /// ν̇ for [`Coupling::RapierForces`].
@@ -217,6 +221,7 @@ pub struct Tank {
     events: ForceEvents,
     plans: Vec<Plan>,
     affected: Vec<bool>,
+    sweep: Vec<(Vector3<f64>, f64)>,
     stats: TankStats,
 }
 
@@ -289,6 +294,7 @@ impl Tank {
             events: ForceEvents::default(),
             plans: Vec::new(),
             affected: Vec::new(),
+            sweep: Vec::new(),
             stats: TankStats::default(),
         })
     }
@@ -458,6 +464,7 @@ impl Tank {
             disturbances: spec.disturbances,
             dead: vec![false; thrusters],
             half,
+            radius: half.norm(),
             r_g,
             inertia,
             tau: Vector6::zeros(),
@@ -848,47 +855,52 @@ impl Tank {
     }
 
     /// Could any hull reach a wall, the floor or another hull during this substep? A
-    /// conservative test on world bounding boxes (walls, floor) and bounding spheres (pairs),
-    /// inflated by each body's displacement over the substep and twice rapier's prediction
-    /// distance.
-    fn anything_near(&self, plans: &[Plan]) -> bool {
+    /// conservative test on bounding spheres (walls, other hulls) and the exact vertical extent
+    /// (floor), inflated by each body's displacement over the substep and twice rapier's
+    /// prediction distance; pairs by sort-and-sweep along x.
+    fn anything_near(&mut self, plans: &[Plan]) -> bool {
         let slack = 2.0 * self.world.integration_parameters.prediction_distance() + 0.01;
         let [lx, ly] = [self.config.size_m[0] / 2.0, self.config.size_m[1] / 2.0];
         let depth = self.config.depth_m;
         let pos = |eta: &Vector6<f64>| Vector3::new(eta[0], eta[1], eta[2]);
+        let mut sweep = std::mem::take(&mut self.sweep);
+        sweep.clear();
+        let mut max_reach = 0.0f64;
+        let mut near = false;
         for (slot, plan) in self.slots.iter().zip(plans) {
             let p = pos(&slot.state.eta);
             let d = (pos(&plan.target.eta) - p).norm();
             let turn = (plan.target.eta.fixed_rows::<3>(3) - slot.state.eta.fixed_rows::<3>(3))
                 .abs()
                 .sum();
-            let radius = slot.half.norm();
-            let r = shoal_dynamics::kinematics::rotation(
-                slot.state.eta[3],
-                slot.state.eta[4],
-                slot.state.eta[5],
-            );
-            let m = d + radius * turn + slack;
-            let ext = hull::aabb_half_extents(&r, &slot.half);
-            if p.x.abs() + ext.x + m >= lx || p.y.abs() + ext.y + m >= ly || p.z + ext.z + m >= depth
+            let reach = slot.radius + d;
+            if p.x.abs() + reach + slack >= lx
+                || p.y.abs() + reach + slack >= ly
+                || p.z + plan.vertical_extent + slot.radius * turn + d + slack >= depth
             {
-                return true;
+                near = true;
+                break;
             }
+            max_reach = max_reach.max(reach);
+            sweep.push((p, reach));
         }
-        for (i, (a, pa)) in self.slots.iter().zip(plans).enumerate() {
-            let ca = pos(&a.state.eta);
-            let da = (pos(&pa.target.eta) - ca).norm();
-            let ra = a.half.norm();
-            for (b, pb) in self.slots[i + 1..].iter().zip(&plans[i + 1..]) {
-                let cb = pos(&b.state.eta);
-                let db = (pos(&pb.target.eta) - cb).norm();
-                let reach = ra + b.half.norm() + da + db + slack;
-                if (ca - cb).norm_squared() < reach * reach {
-                    return true;
+        if !near {
+            sweep.sort_unstable_by(|a, b| a.0.x.total_cmp(&b.0.x));
+            'pairs: for (i, (pa, ra)) in sweep.iter().enumerate() {
+                for (pb, rb) in &sweep[i + 1..] {
+                    if pb.x - pa.x > ra + max_reach + slack {
+                        break;
+                    }
+                    let reach = ra + rb + slack;
+                    if (pa - pb).norm_squared() < reach * reach {
+                        near = true;
+                        break 'pairs;
+                    }
                 }
             }
         }
-        false
+        self.sweep = sweep;
+        near
     }
 }
 
@@ -899,8 +911,9 @@ fn plan(slot: &mut Slot, config: &TankConfig, t_s: f64) -> Result<Plan, TankErro
     let h = config.substep_s;
     let s = slot.state;
     let mut env = environment_at(&slot.disturbances, t_s, &mut slot.dead);
-    env.buoyancy_fraction = hull::submerged_fraction(&s.eta, &slot.half);
     let row = hull::down_row(&s.eta);
+    let vertical_extent = hull::vertical_half_extent(&row, &slot.half);
+    env.buoyancy_fraction = hull::submerged_fraction(s.eta[2], vertical_extent);
     let tau = match &mut slot.actuator {
         ActuatorState::Thrusters {
             set,
@@ -933,6 +946,7 @@ fn plan(slot: &mut Slot, config: &TankConfig, t_s: f64) -> Result<Plan, TankErro
     let mut plan = Plan {
         tau,
         env,
+        vertical_extent,
         target: s,
         accel: Vector6::zeros(),
         v_set: Vector3::zeros(),

@@ -108,7 +108,10 @@ impl TankConfig {
         positive("size_m[1]", self.size_m[1])?;
         positive("depth_m", self.depth_m)?;
         positive("substep_s", self.substep_s)?;
-        positive("wall_height_above_surface_m", self.wall_height_above_surface_m)?;
+        positive(
+            "wall_height_above_surface_m",
+            self.wall_height_above_surface_m,
+        )?;
         if self.substep_s > 0.1 {
             return Err(bad("substep_s", self.substep_s, "at most 0.1 s"));
         }

@@ -197,11 +197,7 @@ impl Disturbance {
 }
 
 /// The environment at `t_s` from a list of disturbances (buoyancy fraction left at 1).
-pub fn environment_at(
-    disturbances: &[Disturbance],
-    t_s: f64,
-    dead: &mut [bool],
-) -> Environment {
+pub fn environment_at(disturbances: &[Disturbance], t_s: f64, dead: &mut [bool]) -> Environment {
     let mut env = Environment::default();
     dead.iter_mut().for_each(|d| *d = false);
     for d in disturbances {
@@ -413,7 +409,10 @@ mod tests {
         assert_eq!(dead, [false; 3]);
         let env = environment_at(&ds, 3.5, &mut dead);
         assert_eq!(dead, [false, true, false]);
-        assert_relative_eq!(env.current_ned_m_s.y, 0.05 + 0.2 * (3.5 / 20.0 * std::f64::consts::TAU).sin());
+        assert_relative_eq!(
+            env.current_ned_m_s.y,
+            0.05 + 0.2 * (3.5 / 20.0 * std::f64::consts::TAU).sin()
+        );
         let env = environment_at(&ds, 0.5, &mut dead);
         assert_eq!(env.extra_buoyancy_n, 7.9);
         assert_eq!(dead, [false; 3]);

@@ -58,7 +58,10 @@ mod tests {
         let r = shoal_dynamics::kinematics::rotation(0.5, 0.0, 0.0);
         assert_relative_eq!(
             aabb_half_extents(&r, &half).z,
-            vertical_half_extent(&down_row(&Vector6::new(0.0, 0.0, 0.0, 0.5, 0.0, 0.0)), &half),
+            vertical_half_extent(
+                &down_row(&Vector6::new(0.0, 0.0, 0.0, 0.5, 0.0, 0.0)),
+                &half
+            ),
             epsilon = 1e-15
         );
     }

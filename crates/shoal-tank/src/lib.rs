@@ -11,6 +11,4 @@ mod tank;
 pub use config::{Coupling, TankConfig};
 pub use disturbance::{Disturbance, Dof, Effect};
 pub use sensors::{ChannelConfig, SensorConfig, SensorSample};
-pub use tank::{
-    Actuator, CollisionEvent, Tank, TankError, TankStats, VehicleIndex, VehicleSpec,
-};
+pub use tank::{Actuator, CollisionEvent, Tank, TankError, TankStats, VehicleIndex, VehicleSpec};

@@ -277,7 +277,8 @@ impl ChannelState {
         let c = self.config;
         // Always draw the same numbers per reading, dropped or not, so that a dropout does not
         // shift the noise of later readings.
-        let dropped = c.dropout_probability > 0.0 && self.rng.random::<f64>() < c.dropout_probability;
+        let dropped =
+            c.dropout_probability > 0.0 && self.rng.random::<f64>() < c.dropout_probability;
         for x in truth.iter_mut() {
             let n: f64 = StandardNormal.sample(&mut self.rng);
             let mut y = *x + c.bias + c.noise_std * n;
@@ -316,14 +317,10 @@ impl SensorSuite {
             t_s,
             yaw_rad: c[Channel::Yaw as usize]
                 .read(tick, [eta[5]])
-                .map(|[y]| {
-                    if y > -PI && y <= PI {
-                        y
-                    } else {
-                        wrap_angle(y)
-                    }
-                }),
-            yaw_rate_rad_s: c[Channel::YawRate as usize].read(tick, [nu[5]]).map(|[r]| r),
+                .map(|[y]| if y > -PI && y <= PI { y } else { wrap_angle(y) }),
+            yaw_rate_rad_s: c[Channel::YawRate as usize]
+                .read(tick, [nu[5]])
+                .map(|[r]| r),
             roll_pitch_rad: c[Channel::RollPitch as usize].read(tick, [eta[3], eta[4]]),
             depth_m: c[Channel::Depth as usize].read(tick, [eta[2]]).map(|[z]| z),
             position_ned_m: c[Channel::Position as usize].read(tick, [eta[0], eta[1], eta[2]]),
@@ -451,21 +448,24 @@ mod tests {
                 sb.sample(k, 0.0, &truth()),
                 sc.sample(k, 0.0, &truth()),
             );
-            assert_eq!(ra.depth_m, rb.depth_m, "yaw on or off must not move depth noise");
+            assert_eq!(
+                ra.depth_m, rb.depth_m,
+                "yaw on or off must not move depth noise"
+            );
             assert_ne!(ra.depth_m, rc.depth_m, "another seed, other noise");
         }
     }
 
     #[test]
     fn config_parses_with_defaults_and_rejects_unknown_keys() {
-        let c: SensorConfig = toml::from_str(
-            "[depth]\nenabled = true\nperiod_s = 0.1\nnoise_std = 0.02\n",
-        )
-        .unwrap();
+        let c: SensorConfig =
+            toml::from_str("[depth]\nenabled = true\nperiod_s = 0.1\nnoise_std = 0.02\n").unwrap();
         assert_eq!(c.depth.period_s, 0.1);
         assert_eq!(c.yaw, SensorConfig::default().yaw);
-        let e = toml::from_str::<SensorConfig>("[depth]\nenabled = true\nperiod_s = 0.1\nnoise_std = 0.02\nsigma = 1\n")
-            .unwrap_err();
+        let e = toml::from_str::<SensorConfig>(
+            "[depth]\nenabled = true\nperiod_s = 0.1\nnoise_std = 0.02\nsigma = 1\n",
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("sigma"), "{e}");
         let bad = SensorConfig {
             depth: ChannelConfig {
@@ -474,6 +474,10 @@ mod tests {
             },
             ..SensorConfig::default()
         };
-        assert!(bad.validate().unwrap_err().contains("sensors.depth.dropout_probability"));
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .contains("sensors.depth.dropout_probability")
+        );
     }
 }

@@ -205,8 +205,7 @@ impl EventHandler for ForceEvents {
         }
     }
 
-    fn handle_soft_body_tear_event(&self, _soft_bodies: &SoftBodySet, _event: &SoftBodyTearEvent) {
-    }
+    fn handle_soft_body_tear_event(&self, _soft_bodies: &SoftBodySet, _event: &SoftBodyTearEvent) {}
 }
 
 /// The tank world. See the crate docs.
@@ -229,7 +228,10 @@ impl std::fmt::Debug for Tank {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Tank")
             .field("config", &self.config)
-            .field("vehicles", &self.slots.iter().map(|s| &s.id).collect::<Vec<_>>())
+            .field(
+                "vehicles",
+                &self.slots.iter().map(|s| &s.id).collect::<Vec<_>>(),
+            )
             .field("tick", &self.tick)
             .finish_non_exhaustive()
     }
@@ -328,7 +330,10 @@ impl Tank {
             return Err(bad("another vehicle already has this id".into()));
         }
         if !spec.initial.is_finite() {
-            return Err(bad(format!("initial state is not finite: {:?}", spec.initial)));
+            return Err(bad(format!(
+                "initial state is not finite: {:?}",
+                spec.initial
+            )));
         }
         spec.vehicle
             .params
@@ -552,10 +557,7 @@ impl Tank {
         let h = self.config.substep_s;
         let n = (dt_s / h).round();
         if !dt_s.is_finite() || dt_s < 0.0 || (n * h - dt_s).abs() > 1e-6 * h {
-            return Err(TankError::Step {
-                dt_s,
-                substep_s: h,
-            });
+            return Err(TankError::Step { dt_s, substep_s: h });
         }
         let n = n as u64;
         self.step_substeps(n)?;
@@ -973,4 +975,3 @@ fn plan(slot: &mut Slot, config: &TankConfig, t_s: f64) -> Result<Plan, TankErro
     }
     Ok(plan)
 }
-

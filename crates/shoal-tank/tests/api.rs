@@ -2,9 +2,7 @@
 
 use nalgebra::Vector6;
 use shoal_dynamics::{State, Vehicle, VehicleParams};
-use shoal_tank::{
-    Actuator, ChannelConfig, SensorConfig, Tank, TankConfig, TankError, VehicleSpec,
-};
+use shoal_tank::{Actuator, ChannelConfig, SensorConfig, Tank, TankConfig, TankError, VehicleSpec};
 
 fn lirmia() -> Vehicle {
     Vehicle::builtin("lirmia3").unwrap()
@@ -28,7 +26,8 @@ fn starts_outside_the_tank_or_overlapping_are_refused() {
     // Yawed 90°, its 0.7 m width lies along x: 4.6 + 0.35 fits, 4.7 + 0.35 does not.
     let mut eta = at(4.6, 0.0, 1.0);
     eta[5] = std::f64::consts::FRAC_PI_2;
-    t.add_vehicle(VehicleSpec::new("ok", lirmia(), eta)).unwrap();
+    t.add_vehicle(VehicleSpec::new("ok", lirmia(), eta))
+        .unwrap();
     eta[0] = 4.7;
     assert!(matches!(
         err(&mut t, VehicleSpec::new("b", lirmia(), eta)),
@@ -65,7 +64,12 @@ fn bad_ids_and_specs_are_refused() {
         nu: Vector6::repeat(f64::NAN),
         ..nan.initial
     };
-    assert!(t.add_vehicle(nan).unwrap_err().to_string().contains("finite"));
+    assert!(
+        t.add_vehicle(nan)
+            .unwrap_err()
+            .to_string()
+            .contains("finite")
+    );
     let mut p = VehicleParams::builtin("lirmia3").unwrap();
     p.thrusters.clear();
     let e = t
@@ -94,16 +98,34 @@ fn commands_are_checked() {
             ..VehicleSpec::new("w", lirmia(), at(2.0, 0.0, 1.0))
         })
         .unwrap();
-    assert!(t.set_thrust(a, &[1.0, 2.0]).unwrap_err().to_string().contains("2 thrust"));
+    assert!(
+        t.set_thrust(a, &[1.0, 2.0])
+            .unwrap_err()
+            .to_string()
+            .contains("2 thrust")
+    );
     assert!(t.set_thrust(a, &[1.0, f64::NAN, 0.0, 0.0]).is_err());
-    assert!(t.set_wrench(a, Vector6::zeros()).unwrap_err().to_string().contains("set_thrust"));
-    assert!(t.set_thrust(w, &[0.0; 4]).unwrap_err().to_string().contains("set_wrench"));
+    assert!(
+        t.set_wrench(a, Vector6::zeros())
+            .unwrap_err()
+            .to_string()
+            .contains("set_thrust")
+    );
+    assert!(
+        t.set_thrust(w, &[0.0; 4])
+            .unwrap_err()
+            .to_string()
+            .contains("set_wrench")
+    );
     assert!(t.set_wrench(w, Vector6::repeat(f64::INFINITY)).is_err());
     // Saturation: 100 N asked, 25 N given (after the lag has settled).
     t.set_thrust(a, &[0.0, 0.0, 100.0, -100.0]).unwrap();
     t.step(2.0).unwrap();
     let f = t.applied_thrust(a);
-    assert!((f[2] - 25.0).abs() < 1e-6 && (f[3] + 20.0).abs() < 1e-6, "{f:?}");
+    assert!(
+        (f[2] - 25.0).abs() < 1e-6 && (f[3] + 20.0).abs() < 1e-6,
+        "{f:?}"
+    );
     assert!(t.applied_thrust(w).is_empty());
 }
 
@@ -118,11 +140,13 @@ fn time_is_counted_in_substeps() {
         assert!(matches!(t.step(dt), Err(TankError::Step { .. })), "{dt}");
     }
     assert_eq!(t.ticks(), 18);
-    assert!(Tank::new(TankConfig {
-        substep_s: 0.0,
-        ..TankConfig::default()
-    })
-    .is_err());
+    assert!(
+        Tank::new(TankConfig {
+            substep_s: 0.0,
+            ..TankConfig::default()
+        })
+        .is_err()
+    );
 }
 
 #[test]
@@ -156,7 +180,10 @@ fn sensors_see_a_noisy_version_of_the_truth() {
         let s = t.sense(a).expect("due");
         let truth = t.true_state(a);
         assert!((s.yaw_rad.unwrap() - truth.eta[5]).abs() < 0.05);
-        assert!(s.position_ned_m.is_none() && s.velocity_body.is_none(), "off by default");
+        assert!(
+            s.position_ned_m.is_none() && s.velocity_body.is_none(),
+            "off by default"
+        );
         assert_eq!(s.t_s, t.time_s());
         depth_err.push(s.depth_m.unwrap() - truth.eta[2]);
         t.step(0.18).unwrap();

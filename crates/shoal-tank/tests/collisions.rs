@@ -100,7 +100,11 @@ fn two_vehicles_driven_at_each_other_bounce() {
 fn pitched_vehicles_meet_edge_to_edge_and_separate() {
     let mut tank = Tank::new(TankConfig::new([20.0, 10.0], 5.0)).unwrap();
     let a = tank
-        .add_vehicle(VehicleSpec::new("a", lirmia(), Vector6::new(-1.0, 0.0, 2.0, 0.0, 0.0, 0.0)))
+        .add_vehicle(VehicleSpec::new(
+            "a",
+            lirmia(),
+            Vector6::new(-1.0, 0.0, 2.0, 0.0, 0.0, 0.0),
+        ))
         .unwrap();
     let b = tank
         .add_vehicle(VehicleSpec::new(
@@ -158,15 +162,24 @@ fn a_vehicle_bounces_off_the_wall_and_reports_it() {
         }
     }
     assert_eq!(events.len(), 1, "{events:?}");
-    assert_eq!((events[0].a.as_str(), events[0].b.as_str()), ("lirmia", "wall"));
+    assert_eq!(
+        (events[0].a.as_str(), events[0].b.as_str()),
+        ("lirmia", "wall")
+    );
     assert!(events[0].impulse_n_s > 0.0);
     let vy_after = world_velocity(&tank, v).y;
-    assert!(vy_before > 0.3 && vy_after < 0.0, "{vy_before} → {vy_after}");
+    assert!(
+        vy_before > 0.3 && vy_after < 0.0,
+        "{vy_before} → {vy_after}"
+    );
     // Pressed on by its thrusters it stays at the wall, not through it.
     tank.step(5.0).unwrap();
     let s = tank.true_state(v);
     let nose = s.eta[1] + LENGTH_M / 2.0;
-    assert!(nose < 2.0 + 0.01 && nose > 2.0 - 0.05, "nose at y = {nose} m: {s:?}");
+    assert!(
+        nose < 2.0 + 0.01 && nose > 2.0 - 0.05,
+        "nose at y = {nose} m: {s:?}"
+    );
     let _ = WIDTH_M;
 }
 
@@ -184,11 +197,18 @@ fn a_heavy_vehicle_lands_on_the_floor_and_rests() {
         .unwrap();
     tank.step(30.0).unwrap();
     let events = tank.drain_collisions();
-    assert_eq!(events.len(), 1, "one landing, then resting contact: {events:?}");
+    assert_eq!(
+        events.len(),
+        1,
+        "one landing, then resting contact: {events:?}"
+    );
     assert_eq!(events[0].b, "floor");
     let s = tank.true_state(v);
     let bottom = s.eta[2] + 0.15;
-    assert!((bottom - 2.0).abs() < 0.01, "hull bottom at {bottom} m, floor at 2 m");
+    assert!(
+        (bottom - 2.0).abs() < 0.01,
+        "hull bottom at {bottom} m, floor at 2 m"
+    );
     assert!(s.nu.norm() < 1e-3, "at rest: {:?}", s.nu);
 }
 

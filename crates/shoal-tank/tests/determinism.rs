@@ -34,7 +34,11 @@ fn run(seed: u64) -> Run {
     };
     let mut idx = Vec::new();
     for k in 0..6 {
-        let id = if k % 2 == 0 { "lirmia3" } else { "bluerov2-heavy" };
+        let id = if k % 2 == 0 {
+            "lirmia3"
+        } else {
+            "bluerov2-heavy"
+        };
         let x = -1.2 + 1.2 * (k % 3) as f64;
         let y = if k < 3 { -0.7 } else { 0.7 };
         let spec = VehicleSpec {
@@ -83,8 +87,17 @@ fn same_seed_gives_bit_identical_runs() {
     assert_eq!(a.events, b.events);
     // PartialEq on f64 is not bitwise for NaN; none appear, and the values compare exactly.
     assert_eq!(a.samples, b.samples);
-    assert!(a.samples.iter().any(|s| s.is_some_and(|s| s.depth_m.is_none())), "dropouts");
-    assert!(a.samples.iter().any(|s| s.is_some_and(|s| s.position_ned_m.is_some())));
+    assert!(
+        a.samples
+            .iter()
+            .any(|s| s.is_some_and(|s| s.depth_m.is_none())),
+        "dropouts"
+    );
+    assert!(
+        a.samples
+            .iter()
+            .any(|s| s.is_some_and(|s| s.position_ned_m.is_some()))
+    );
 }
 
 #[test]

@@ -36,21 +36,35 @@ fn a_wrench_pulse_pushes_only_inside_its_window() {
     );
     let (mut tank, i) = tank_with("bluerov2-heavy", Actuator::IdealWrench, vec![pulse]);
     tank.step(1.0).unwrap();
-    assert_eq!(tank.true_state(i).nu, Vector6::zeros(), "nothing before 1 s");
+    assert_eq!(
+        tank.true_state(i).nu,
+        Vector6::zeros(),
+        "nothing before 1 s"
+    );
     tank.step(0.01).unwrap();
     // First substep of the pulse: ν̇ ≈ M⁻¹ w.
     let v = tank.vehicle(i).clone();
     let expect = v.m_inv * Vector6::new(10.0, 0.0, 0.0, 20.0, 20.0, 20.0) * 0.01;
     let nu = tank.true_state(i).nu;
-    assert!((nu - expect).amax() < 0.05 * expect.amax(), "{nu:?} vs {expect:?}");
+    assert!(
+        (nu - expect).amax() < 0.05 * expect.amax(),
+        "{nu:?} vs {expect:?}"
+    );
     assert_eq!(tank.environment(i).disturbance_body[5], 20.0);
     tank.step(0.99).unwrap();
     let at_end = tank.true_state(i).nu;
     assert!(at_end[0] > 0.05 && at_end[5] > 0.5, "{at_end:?}");
     tank.step(0.01).unwrap();
-    assert_eq!(tank.environment(i).disturbance_body, Vector6::zeros(), "over at 2 s");
+    assert_eq!(
+        tank.environment(i).disturbance_body,
+        Vector6::zeros(),
+        "over at 2 s"
+    );
     tank.step(5.0).unwrap();
-    assert!(tank.true_state(i).nu[0] < at_end[0], "damped once the push is gone");
+    assert!(
+        tank.true_state(i).nu[0] < at_end[0],
+        "damped once the push is gone"
+    );
 }
 
 #[test]
@@ -84,14 +98,21 @@ fn a_damping_plate_slows_the_yaw_rate() {
 #[test]
 fn extra_buoyancy_lifts() {
     // +7.9 N on a neutral LIRMIA III: it rises at the heave terminal speed of that force.
-    let floats = Disturbance::new(0.0, f64::INFINITY, Effect::ExtraBuoyancy { buoyancy_n: 7.9 });
+    let floats = Disturbance::new(
+        0.0,
+        f64::INFINITY,
+        Effect::ExtraBuoyancy { buoyancy_n: 7.9 },
+    );
     let (mut tank, i) = tank_with("lirmia3", Actuator::Thrusters, vec![floats]);
     tank.step(20.0).unwrap();
     let v = tank.vehicle(i);
     let (a, b) = (v.quadratic_damping[2], v.linear_damping[2]);
     let w_terminal = (-b + (b * b + 4.0 * a * 7.9).sqrt()) / (2.0 * a);
     let w = tank.true_state(i).nu[2];
-    assert!((w + w_terminal).abs() < 1e-3 * w_terminal.max(1.0), "w = {w}, −{w_terminal} expected");
+    assert!(
+        (w + w_terminal).abs() < 1e-3 * w_terminal.max(1.0),
+        "w = {w}, −{w_terminal} expected"
+    );
     assert_eq!(tank.environment(i).extra_buoyancy_n, 7.9);
 }
 
@@ -109,7 +130,10 @@ fn a_constant_current_carries_the_vehicle() {
     let s = tank.true_state(i);
     let v_ned = rotation(s.eta[3], s.eta[4], s.eta[5]) * Vector3::new(s.nu[0], s.nu[1], s.nu[2]);
     // Sway has only quadratic damping on the BlueROV2, so the last few mm/s take long.
-    assert!((v_ned - Vector3::new(0.2, -0.1, 0.0)).amax() < 6e-3, "{v_ned:?}");
+    assert!(
+        (v_ned - Vector3::new(0.2, -0.1, 0.0)).amax() < 6e-3,
+        "{v_ned:?}"
+    );
     assert!(s.eta[0] > 10.0 && s.eta[1] < -4.0, "{:?}", s.eta);
 }
 
@@ -134,7 +158,10 @@ fn a_sinusoidal_current_varies_in_time() {
         let t = tank.time_s() - 0.01;
         let cur = tank.environment(i).current_ned_m_s;
         let expect = 0.15 * (std::f64::consts::TAU * t / 40.0).sin();
-        assert!((cur.y - expect).abs() < 1e-9 && (cur.x - 0.1).abs() < 1e-12, "{cur:?}");
+        assert!(
+            (cur.y - expect).abs() < 1e-9 && (cur.x - 0.1).abs() < 1e-12,
+            "{cur:?}"
+        );
     }
     // It drifts east for the first half period and back west for the second.
     assert!(ys[1] > 1.0, "{ys:?}");
@@ -150,13 +177,20 @@ fn a_dead_thruster_gives_no_thrust_in_its_window() {
     tank.set_thrust(i, &[0.0, 0.0, 10.0, 10.0]).unwrap();
     tank.step(1.0).unwrap();
     let before = tank.applied_thrust(i).to_vec();
-    assert!(before[2] > 9.9 && tank.applied_wrench(i)[5].abs() < 1e-9, "{before:?}");
+    assert!(
+        before[2] > 9.9 && tank.applied_wrench(i)[5].abs() < 1e-9,
+        "{before:?}"
+    );
     tank.step(0.01).unwrap();
     assert_eq!(tank.applied_thrust(i)[2], 0.0);
     assert!(tank.applied_thrust(i)[3] > 9.9);
     // Port thruster alone (at y = −0.25 m, pushing forward): N = −y·X = +2.5 N·m, a turn to
     // starboard.
-    assert!((tank.applied_wrench(i)[5] - 2.5).abs() < 0.05, "{:?}", tank.applied_wrench(i));
+    assert!(
+        (tank.applied_wrench(i)[5] - 2.5).abs() < 0.05,
+        "{:?}",
+        tank.applied_wrench(i)
+    );
     tank.step(1.99).unwrap();
     assert_eq!(tank.applied_thrust(i)[2], 0.0);
     assert!(tank.true_state(i).nu[5] > 0.05, "turning to starboard");
@@ -169,15 +203,24 @@ fn a_dead_thruster_gives_no_thrust_in_its_window() {
 #[test]
 fn disturbances_can_be_added_later_and_are_checked() {
     let (mut tank, i) = tank_with("lirmia3", Actuator::Thrusters, vec![]);
-    tank.add_disturbance(i, Disturbance::new(0.0, 1.0, Effect::DeadThruster { index: 3 }))
-        .unwrap();
+    tank.add_disturbance(
+        i,
+        Disturbance::new(0.0, 1.0, Effect::DeadThruster { index: 3 }),
+    )
+    .unwrap();
     let e = tank
-        .add_disturbance(i, Disturbance::new(0.0, 1.0, Effect::DeadThruster { index: 4 }))
+        .add_disturbance(
+            i,
+            Disturbance::new(0.0, 1.0, Effect::DeadThruster { index: 4 }),
+        )
         .unwrap_err();
     assert!(e.to_string().contains("index"), "{e}");
     let (mut tank, i) = tank_with("lirmia3", Actuator::IdealWrench, vec![]);
     let e = tank
-        .add_disturbance(i, Disturbance::new(0.0, 1.0, Effect::DeadThruster { index: 0 }))
+        .add_disturbance(
+            i,
+            Disturbance::new(0.0, 1.0, Effect::DeadThruster { index: 0 }),
+        )
         .unwrap_err();
     assert!(e.to_string().contains("0 thruster"), "{e}");
 }

@@ -113,9 +113,16 @@ fn run(
         worst.eta = worst.eta.max((s.eta - reference.eta).amax());
         worst.nu = worst.nu.max((s.nu - reference.nu).amax());
     }
-    assert!(tank.drain_collisions().is_empty(), "free motion must touch nothing");
+    assert!(
+        tank.drain_collisions().is_empty(),
+        "free motion must touch nothing"
+    );
     if coupling == Coupling::Rk4 && config.skip_idle_physics {
-        assert_eq!(tank.stats().physics_steps, 0, "nothing near: rapier skipped");
+        assert_eq!(
+            tank.stats().physics_steps,
+            0,
+            "nothing near: rapier skipped"
+        );
     }
     // The run must have gone somewhere: translated, turned and stayed deep.
     let s = tank.true_state(idx);
@@ -160,7 +167,13 @@ fn rk4_coupling_matches_the_reference_for_both_vehicles() {
         // With rapier skipped on idle substeps (the default) and with rapier stepping the body
         // every substep: the same.
         for skip in [true, false] {
-            let e = run(id, tank(Coupling::Rk4, 0.01, skip), T_END_S, current(), commands);
+            let e = run(
+                id,
+                tank(Coupling::Rk4, 0.01, skip),
+                T_END_S,
+                current(),
+                commands,
+            );
             assert!(e.eta < 1e-9 && e.nu < 1e-9, "{id}: {} {}", e.eta, e.nu);
         }
     }
@@ -200,8 +213,20 @@ fn rapier_force_coupling_is_close_and_first_order() {
         );
         assert!(e.eta < 0.3 && e.nu < 0.1, "{id}: {} {}", e.eta, e.nu);
         // Halving the substep halves the error: a consistent first-order scheme, not a bug.
-        let coarse = run(id, tank(Coupling::RapierForces, 0.01, true), 20.0, current(), commands);
-        let fine = run(id, tank(Coupling::RapierForces, 0.005, true), 20.0, current(), commands);
+        let coarse = run(
+            id,
+            tank(Coupling::RapierForces, 0.01, true),
+            20.0,
+            current(),
+            commands,
+        );
+        let fine = run(
+            id,
+            tank(Coupling::RapierForces, 0.005, true),
+            20.0,
+            current(),
+            commands,
+        );
         let ratio = coarse.eta / fine.eta;
         assert!((1.7..2.3).contains(&ratio), "{id}: error ratio {ratio}");
     }
@@ -217,15 +242,24 @@ fn skipping_idle_physics_changes_nothing_in_free_motion() {
         .unwrap();
         let v = Vehicle::builtin("bluerov2-heavy").unwrap();
         let a = tank
-            .add_vehicle(VehicleSpec::new("a", v.clone(), Vector6::new(0.0, 0.0, 10.0, 0.0, 0.0, 0.0)))
+            .add_vehicle(VehicleSpec::new(
+                "a",
+                v.clone(),
+                Vector6::new(0.0, 0.0, 10.0, 0.0, 0.0, 0.0),
+            ))
             .unwrap();
         let b = tank
-            .add_vehicle(VehicleSpec::new("b", v, Vector6::new(5.0, 5.0, 12.0, 0.0, 0.0, 1.0)))
+            .add_vehicle(VehicleSpec::new(
+                "b",
+                v,
+                Vector6::new(5.0, 5.0, 12.0, 0.0, 0.0, 1.0),
+            ))
             .unwrap();
         for k in 0..200 {
             let t = k as f64 * 0.1;
             tank.set_thrust(a, &commands("bluerov2-heavy", t)).unwrap();
-            tank.set_thrust(b, &commands("bluerov2-heavy", t + 3.0)).unwrap();
+            tank.set_thrust(b, &commands("bluerov2-heavy", t + 3.0))
+                .unwrap();
             tank.step(0.1).unwrap();
         }
         (tank.true_state(a), tank.true_state(b), tank.stats())
@@ -234,6 +268,9 @@ fn skipping_idle_physics_changes_nothing_in_free_motion() {
     let (a2, b2, s2) = run(false);
     assert_eq!(s1.physics_steps, 0);
     assert_eq!(s2.skipped_steps, 0);
-    assert_eq!(a1, a2, "bit-identical with or without rapier in free motion");
+    assert_eq!(
+        a1, a2,
+        "bit-identical with or without rapier in free motion"
+    );
     assert_eq!(b1, b2);
 }

@@ -16,7 +16,9 @@ fn a_neutrally_buoyant_vehicle_at_rest_stays_put() {
     for id in ["lirmia3", "bluerov2-heavy"] {
         let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0)).unwrap();
         let eta = Vector6::new(1.0, -2.0, 2.5, 0.0, 0.0, 0.7);
-        let v = tank.add_vehicle(VehicleSpec::new(id, neutral(id), eta)).unwrap();
+        let v = tank
+            .add_vehicle(VehicleSpec::new(id, neutral(id), eta))
+            .unwrap();
         tank.step(60.0).unwrap();
         let s = tank.true_state(v);
         assert!((s.eta - eta).amax() < 1e-12, "{id}: {:?}", s.eta - eta);
@@ -35,7 +37,11 @@ fn a_buoyant_vehicle_floats_at_the_surface_and_does_not_fly_out() {
     let z_float = height * w / b - height / 2.0; // body origin at equilibrium
     let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0)).unwrap();
     let i = tank
-        .add_vehicle(VehicleSpec::new("lirmia", v, Vector6::new(0.0, 0.0, 2.0, 0.0, 0.0, 0.0)))
+        .add_vehicle(VehicleSpec::new(
+            "lirmia",
+            v,
+            Vector6::new(0.0, 0.0, 2.0, 0.0, 0.0, 0.0),
+        ))
         .unwrap();
     let mut highest = f64::INFINITY;
     for _ in 0..1800 {
@@ -43,7 +49,11 @@ fn a_buoyant_vehicle_floats_at_the_surface_and_does_not_fly_out() {
         highest = highest.min(tank.true_state(i).eta[2]);
     }
     let s = tank.true_state(i);
-    assert!((s.eta[2] - z_float).abs() < 2e-3, "z = {}, expected {z_float}", s.eta[2]);
+    assert!(
+        (s.eta[2] - z_float).abs() < 2e-3,
+        "z = {}, expected {z_float}",
+        s.eta[2]
+    );
     assert!(s.nu.amax() < 1e-3, "{:?}", s.nu);
     assert!(
         highest > -height / 2.0,
@@ -51,7 +61,10 @@ fn a_buoyant_vehicle_floats_at_the_surface_and_does_not_fly_out() {
     );
     let f = tank.environment(i).buoyancy_fraction;
     assert!((f - w / b).abs() < 1e-2, "fraction {f} vs W/B {}", w / b);
-    assert!(tank.drain_collisions().is_empty(), "no lid: floating touches nothing");
+    assert!(
+        tank.drain_collisions().is_empty(),
+        "no lid: floating touches nothing"
+    );
 }
 
 /// The floats of the paper (+7.9 N): it floats higher.
@@ -79,7 +92,10 @@ fn extra_buoyancy_floats_higher() {
     let (nominal, floats) = (float_z(0.0), float_z(7.9));
     let v = Vehicle::builtin("lirmia3").unwrap();
     let expect = 0.3 * v.weight_n / (v.buoyancy_n + 7.9) - 0.15;
-    assert!(floats < nominal && (floats - expect).abs() < 2e-3, "{nominal} {floats} {expect}");
+    assert!(
+        floats < nominal && (floats - expect).abs() < 2e-3,
+        "{nominal} {floats} {expect}"
+    );
 }
 
 /// A BlueROV2 Heavy whose vertical thrusters push up harder than its weight cannot lift itself
@@ -90,7 +106,11 @@ fn full_upward_thrust_cannot_lift_a_vehicle_out_of_the_water() {
     let up = -v.params.thrusters[4].max_reverse_n;
     let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0)).unwrap();
     let i = tank
-        .add_vehicle(VehicleSpec::new("rov", v, Vector6::new(0.0, 0.0, 1.0, 0.0, 0.0, 0.0)))
+        .add_vehicle(VehicleSpec::new(
+            "rov",
+            v,
+            Vector6::new(0.0, 0.0, 1.0, 0.0, 0.0, 0.0),
+        ))
         .unwrap();
     tank.set_thrust(i, &[0.0, 0.0, 0.0, 0.0, up, up, up, up])
         .unwrap();
@@ -105,7 +125,11 @@ fn full_upward_thrust_cannot_lift_a_vehicle_out_of_the_water() {
     // waterline.
     assert!(highest > -0.1, "origin rose to z = {highest}");
     let s = tank.true_state(i);
-    assert!(s.eta[2].abs() < 0.02, "held at the surface: z = {}", s.eta[2]);
+    assert!(
+        s.eta[2].abs() < 0.02,
+        "held at the surface: z = {}",
+        s.eta[2]
+    );
 }
 
 /// An ideal wrench is scaled by the submerged fraction: a huge one (1000 N up on a 13.5 kg

@@ -34,8 +34,9 @@ pub fn derivative(
     tau: &Vector6<f64>,
     env: &Environment,
 ) -> Result<(Vector6<f64>, Vector6<f64>), GimbalLock> {
+    // One Kinematics for both η̇ and ν̇.
     let kin = Kinematics::new(&s.eta)?;
-    let nu_dot = vehicle.acceleration(&s.eta, &s.nu, tau, env)?;
+    let nu_dot = vehicle.acceleration_with(&kin, &s.eta, &s.nu, tau, env);
     Ok((kin.eta_dot(&s.nu), nu_dot))
 }
 

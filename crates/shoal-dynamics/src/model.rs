@@ -245,14 +245,24 @@ impl Vehicle {
         nu: &Vector6<f64>,
         env: &Environment,
     ) -> Result<BodyTerms, GimbalLock> {
-        let kin = Kinematics::new(eta)?;
-        let nu_r = self.relative_velocity(&kin, nu, env);
+        Ok(self.body_terms_with(&Kinematics::new(eta)?, eta, nu, env))
+    }
+
+    /// [`Vehicle::body_terms`] with `kin = Kinematics::new(eta)` already at hand.
+    pub fn body_terms_with(
+        &self,
+        kin: &Kinematics,
+        eta: &Vector6<f64>,
+        nu: &Vector6<f64>,
+        env: &Environment,
+    ) -> BodyTerms {
+        let nu_r = self.relative_velocity(kin, nu, env);
         let (c_rb, c_a) = self.coriolis_matrices(nu, &nu_r);
-        Ok(BodyTerms {
+        BodyTerms {
             coriolis: c_rb * nu + c_a * nu_r,
             damping: self.damping_matrix(&nu_r, &env.damping_scale) * nu_r,
             restoring: self.restoring(eta, self.effective_buoyancy_n(env)),
-        })
+        }
     }
 
     /// ν̇ = M⁻¹ (τ + w − C ν − D ν_r − g).
@@ -263,8 +273,20 @@ impl Vehicle {
         tau: &Vector6<f64>,
         env: &Environment,
     ) -> Result<Vector6<f64>, GimbalLock> {
-        let t = self.body_terms(eta, nu, env)?;
-        Ok(self.m_inv * (tau + env.disturbance_body - t.coriolis - t.damping - t.restoring))
+        Ok(self.acceleration_with(&Kinematics::new(eta)?, eta, nu, tau, env))
+    }
+
+    /// [`Vehicle::acceleration`] with `kin = Kinematics::new(eta)` already at hand.
+    pub fn acceleration_with(
+        &self,
+        kin: &Kinematics,
+        eta: &Vector6<f64>,
+        nu: &Vector6<f64>,
+        tau: &Vector6<f64>,
+        env: &Environment,
+    ) -> Vector6<f64> {
+        let t = self.body_terms_with(kin, eta, nu, env);
+        self.m_inv * (tau + env.disturbance_body - t.coriolis - t.damping - t.restoring)
     }
 
     /// Kinetic energy ½ νᵀ M ν (M_A included).

@@ -1,0 +1,31 @@
+//! # shoal-shore
+//!
+//! The shore station: it discovers a fleet's vehicles by their liveliness tokens, validates a
+//! mission file, deconflicts the paths, assigns each vehicle its path with a common start
+//! epoch (retrying until acknowledged), watches state and tracking error, raises alerts, and
+//! records every message it receives to an MCAP file.
+//!
+//! - [`mission`]: mission files (`scenarios/missions/*.toml`), strict, with errors that name
+//!   the file, the line and the field.
+//! - [`deconflict`]: the pure deconfliction function (reject, or delay later vehicles).
+//! - [`retime`]: the rest of a path from a later epoch (late or rejoining vehicles).
+//! - [`shore`]: the sans-I/O core, [`Shore::handle`]`(event, now) -> Vec<Action>`.
+//! - [`record`]: the MCAP recorder.
+//! - [`node`]: the Zenoh shell that feeds the core and the recorder.
+//!
+//! The core does no I/O and reads no clock, as the agent's failsafe and mission code
+//! (quinn-proto's habit); [`node`] is the thin tokio shell that `shoal shore` runs.
+
+pub mod deconflict;
+pub mod error;
+pub mod locate;
+pub mod mission;
+pub mod node;
+pub mod record;
+pub mod retime;
+pub mod shore;
+
+pub use error::ShoreError;
+pub use mission::Mission;
+pub use record::Recorder;
+pub use shore::{Action, Event, Level, Outcome, Report, Shore, Summary, What};

@@ -1,0 +1,361 @@
+//! The shore's Zenoh shell: it owns the session, the recorder and the timers, and feeds the
+//! sans-I/O [`Shore`].
+//!
+//! Keys (see `shoal_msgs::keys` and `docs/protocol.md`):
+//! - subscriber on `shoal/<fleet>/**`: every sample of the fleet, recorded to MCAP and given to
+//!   the core (state, telemetry, failsafe transitions; the clock sets fleet time);
+//! - liveliness subscriber (with history) on `shoal/<fleet>/*/alive`: discovery and loss;
+//! - queries on `shoal/<fleet>/<vehicle>/path` with a `path_assignment` payload, replies
+//!   recorded and given to the core;
+//! - publisher of `shoal/<fleet>/shore/heartbeat` (QoS as `docs/protocol.md` §6 says);
+//! - the liveliness token `shoal/<fleet>/shore/alive`, declared once everything else is.
+//!
+//! **Nothing is dropped.** Zenoh callbacks only push into an unbounded channel (they never
+//! block Zenoh's receive path and never discard); the main loop writes every item to the MCAP
+//! file before the core sees it, and a write error stops the shore rather than skipping a
+//! message.
+//!
+//! **Fleet time.** With [`ClockSource::Tank`] (lockstep and simulated real time) fleet time is
+//! the `t_s` of the tank's last `clock` message; until the first one arrives, events are held
+//! back, so the shore's clock starts with the tank's. With [`ClockSource::Wall`] (a real
+//! deployment) it is Unix time, as the agents' real-time timing uses.
+
+use std::collections::VecDeque;
+use std::future::Future;
+use std::path::PathBuf;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use shoal_msgs::keys::whole_fleet;
+use shoal_msgs::{Clock, Key, ShoreTopic, VehicleId, VehicleTopic, decode};
+use tokio::sync::mpsc;
+use zenoh::Session;
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::sample::SampleKind;
+
+use crate::error::ShoreError;
+use crate::mission::Mission;
+use crate::record::{Recorder, fleet_ns};
+use crate::shore::{Action, Event, Report, Shore, Summary};
+
+/// Where fleet time comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ClockSource {
+    /// The tank's `shoal/<fleet>/clock` (simulation, lockstep or real-time pace).
+    Tank,
+    /// Unix time (a real deployment; every node NTP-synchronised).
+    Wall,
+}
+
+/// The shell's settings.
+#[derive(Debug, Clone)]
+pub struct NodeOptions {
+    pub clock: ClockSource,
+    /// The MCAP file.
+    pub record: PathBuf,
+    /// Wall-clock period of the timer tick.
+    pub tick: Duration,
+    /// Wall-clock period of MCAP flushes (a file cut short is readable up to the last one).
+    pub flush: Duration,
+}
+
+impl NodeOptions {
+    pub fn new(record: PathBuf) -> Self {
+        Self {
+            clock: ClockSource::Tank,
+            record,
+            tick: Duration::from_millis(20),
+            flush: Duration::from_secs(1),
+        }
+    }
+}
+
+/// What a run did.
+#[derive(Debug, Clone)]
+pub struct NodeRun {
+    /// The summary, if the mission ended (not if the shore was stopped first).
+    pub summary: Option<Summary>,
+    /// The summary as it stood at the end, in any case.
+    pub last: Summary,
+    /// Samples, liveliness changes and replies received.
+    pub received: u64,
+    /// Messages written to the MCAP file (received ones plus the queries sent).
+    pub recorded: u64,
+    pub queries: u64,
+}
+
+enum Item {
+    Sample {
+        key: String,
+        payload: Vec<u8>,
+        wall_ns: u64,
+    },
+    Alive {
+        key: String,
+        alive: bool,
+        wall_ns: u64,
+    },
+    Reply {
+        vehicle: VehicleId,
+        seq: u64,
+        key: String,
+        reply: Result<Vec<u8>, String>,
+        wall_ns: u64,
+    },
+}
+
+fn wall_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos().min(u128::from(u64::MAX)) as u64)
+}
+
+fn wall_s() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+fn link(what: &str, e: impl std::fmt::Display) -> ShoreError {
+    ShoreError::Link(format!("{what}: {e}"))
+}
+
+/// Runs the shore on `session` until the mission ends or `shutdown` completes. `on_report`
+/// sees every report as it is made.
+pub async fn run(
+    session: &Session,
+    mission: Mission,
+    options: NodeOptions,
+    mut on_report: impl FnMut(&Report),
+    shutdown: impl Future<Output = ()>,
+) -> Result<NodeRun, ShoreError> {
+    let fleet = mission.fleet.clone();
+    let query_timeout = Duration::from_secs_f64(mission.assignment.query_timeout_s);
+    let clock_key = Key::clock(&fleet).to_string();
+    let record_err = |e: mcap::McapError| ShoreError::Record {
+        file: options.record.clone(),
+        message: e.to_string(),
+    };
+    let mut recorder = Recorder::create(&options.record).map_err(record_err)?;
+    let mut shore = Shore::new(mission);
+
+    let (tx, mut rx) = mpsc::unbounded_channel::<Item>();
+    let all = whole_fleet(&fleet);
+    let t = tx.clone();
+    let _samples = session
+        .declare_subscriber(all.clone())
+        .callback(move |s| {
+            let _ = t.send(Item::Sample {
+                key: s.key_expr().as_str().to_owned(),
+                payload: s.payload().to_bytes().into_owned(),
+                wall_ns: wall_ns(),
+            });
+        })
+        .await
+        .map_err(|e| link(&format!("subscribing to `{all}`"), e))?;
+    let alive_key = shore.liveliness_key();
+    let t = tx.clone();
+    let _alive = session
+        .liveliness()
+        .declare_subscriber(alive_key.clone())
+        .history(true)
+        .callback(move |s| {
+            let _ = t.send(Item::Alive {
+                key: s.key_expr().as_str().to_owned(),
+                alive: s.kind() == SampleKind::Put,
+                wall_ns: wall_ns(),
+            });
+        })
+        .await
+        .map_err(|e| link(&format!("liveliness subscriber on `{alive_key}`"), e))?;
+    let hb_key = Key::shore(&fleet, ShoreTopic::Heartbeat).to_string();
+    let heartbeat = session
+        .declare_publisher(hb_key.clone())
+        // docs/protocol.md §6: a late heartbeat is worthless, a lost one shows as a timeout.
+        .congestion_control(CongestionControl::Drop)
+        .priority(Priority::InteractiveHigh)
+        .express(true)
+        .await
+        .map_err(|e| link(&format!("declaring the publisher of `{hb_key}`"), e))?;
+    let token_key = Key::shore(&fleet, ShoreTopic::Alive).to_string();
+    let _token = session
+        .liveliness()
+        .declare_token(token_key.clone())
+        .await
+        .map_err(|e| link(&format!("declaring the liveliness token `{token_key}`"), e))?;
+
+    let mut fleet_t: Option<f64> = match options.clock {
+        ClockSource::Tank => None,
+        ClockSource::Wall => Some(wall_s()),
+    };
+    // Events that came before the first clock message (tank time only).
+    let mut held: VecDeque<Event> = VecDeque::new();
+    let mut received = 0u64;
+    let mut queries = 0u64;
+    let mut summary = None;
+    let mut ticker = tokio::time::interval(options.tick);
+    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut last_flush = Instant::now();
+    tokio::pin!(shutdown);
+
+    'run: loop {
+        let mut events: Vec<Event> = Vec::new();
+        tokio::select! {
+            biased;
+            () = &mut shutdown => break 'run,
+            item = rx.recv() => {
+                let Some(item) = item else { break 'run };
+                received += 1;
+                let now_ns = fleet_t.map_or(0, fleet_ns);
+                match item {
+                    Item::Sample { key, payload, wall_ns } => {
+                        recorder.record(&key, &payload, wall_ns, now_ns).map_err(record_err)?;
+                        if options.clock == ClockSource::Tank
+                            && key == clock_key
+                            && let Ok(env) = decode::<Clock>(&payload)
+                            && env.body.t_s.is_finite()
+                        {
+                            fleet_t = Some(fleet_t.map_or(env.body.t_s, |t| t.max(env.body.t_s)));
+                        }
+                        events.push(Event::Sample { key, payload });
+                    }
+                    Item::Alive { key, alive, wall_ns } => {
+                        recorder.record_liveliness(&key, alive, wall_ns, now_ns).map_err(record_err)?;
+                        if let Ok(Key::Vehicle { vehicle, topic: VehicleTopic::Alive, .. }) = Key::parse(&key) {
+                            events.push(Event::Alive { vehicle, alive });
+                        }
+                    }
+                    Item::Reply { vehicle, seq, key, reply, wall_ns } => {
+                        if let Ok(bytes) = &reply {
+                            recorder.record(&key, bytes, wall_ns, now_ns).map_err(record_err)?;
+                        }
+                        events.push(Event::Reply { vehicle, seq, reply });
+                    }
+                }
+            }
+            _ = ticker.tick() => {
+                if options.clock == ClockSource::Wall {
+                    fleet_t = Some(wall_s());
+                }
+                events.push(Event::Tick);
+                if last_flush.elapsed() >= options.flush {
+                    recorder.flush().map_err(record_err)?;
+                    last_flush = Instant::now();
+                }
+            }
+        }
+        let Some(now) = fleet_t else {
+            held.extend(events.into_iter().filter(|e| *e != Event::Tick));
+            continue;
+        };
+        if options.clock == ClockSource::Wall {
+            fleet_t = Some(wall_s());
+        }
+        let pending: Vec<Event> = held.drain(..).chain(events).collect();
+        for event in pending {
+            for action in shore.handle(event, now) {
+                match action {
+                    Action::Query {
+                        vehicle,
+                        key,
+                        seq,
+                        payload,
+                    } => {
+                        queries += 1;
+                        recorder
+                            .record(&key, &payload, wall_ns(), fleet_ns(now))
+                            .map_err(record_err)?;
+                        let session = session.clone();
+                        let tx = tx.clone();
+                        tokio::spawn(async move {
+                            let reply = query(&session, &key, payload, query_timeout).await;
+                            let _ = tx.send(Item::Reply {
+                                vehicle,
+                                seq,
+                                key,
+                                reply,
+                                wall_ns: wall_ns(),
+                            });
+                        });
+                    }
+                    Action::Publish { key, payload } => {
+                        debug_assert_eq!(key, hb_key);
+                        heartbeat
+                            .put(payload)
+                            .await
+                            .map_err(|e| link(&format!("putting on `{key}`"), e))?;
+                    }
+                    Action::Report(r) => on_report(&r),
+                    Action::Finished(s) => {
+                        summary = Some(s);
+                        break 'run;
+                    }
+                }
+            }
+        }
+    }
+    // Whatever is already queued was received: record it too.
+    while let Ok(item) = rx.try_recv() {
+        received += 1;
+        let now_ns = fleet_t.map_or(0, fleet_ns);
+        match item {
+            Item::Sample {
+                key,
+                payload,
+                wall_ns,
+            } => recorder.record(&key, &payload, wall_ns, now_ns),
+            Item::Alive {
+                key,
+                alive,
+                wall_ns,
+            } => recorder.record_liveliness(&key, alive, wall_ns, now_ns),
+            Item::Reply {
+                key,
+                reply: Ok(bytes),
+                wall_ns,
+                ..
+            } => recorder.record(&key, &bytes, wall_ns, now_ns),
+            Item::Reply { .. } => Ok(()),
+        }
+        .map_err(record_err)?;
+    }
+    let last = shore.summary();
+    let (recorded, _) = recorder.finish().map_err(record_err)?;
+    Ok(NodeRun {
+        summary,
+        last,
+        received,
+        recorded,
+        queries,
+    })
+}
+
+/// One query: the first reply's payload, or why there was none.
+async fn query(
+    session: &Session,
+    key: &str,
+    payload: Vec<u8>,
+    timeout: Duration,
+) -> Result<Vec<u8>, String> {
+    let replies = session
+        .get(key)
+        .payload(payload)
+        // docs/protocol.md §6: a path assignment must arrive; it is rare and not urgent.
+        .congestion_control(CongestionControl::Block)
+        .priority(Priority::InteractiveLow)
+        .timeout(timeout)
+        .await
+        .map_err(|e| format!("query on `{key}`: {e}"))?;
+    match replies.recv_async().await {
+        Ok(reply) => match reply.result() {
+            Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
+            Err(e) => Err(format!(
+                "error reply on `{key}`: {}",
+                String::from_utf8_lossy(&e.payload().to_bytes())
+            )),
+        },
+        Err(_) => Err(format!(
+            "no reply on `{key}` within {:.1} s",
+            timeout.as_secs_f64()
+        )),
+    }
+}

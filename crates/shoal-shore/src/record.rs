@@ -1,0 +1,294 @@
+//! The MCAP recorder: every sample the shore receives, as received, one MCAP channel per key.
+//!
+//! MCAP is the robotics log format that Foxglove and the `mcap` CLI read. Each Zenoh key
+//! (`shoal/lab/auv1/state`, …) becomes a channel whose topic is the key, with message encoding
+//! `json` and a `jsonschema` schema of the envelope (`shoal.Envelope`); the payload is written
+//! byte for byte — even one that fails validation, so that a recording shows what was really
+//! on the wire. Liveliness changes are written on the `…/alive` key as `{"alive": true}`
+//! (schema `shoal.Liveliness`), and path replies as they arrive.
+//!
+//! Times: `log_time` is the wall-clock receive time (ns since the Unix epoch), `publish_time`
+//! the fleet time of receipt (ns; sim time in lockstep), so a player can follow either. The
+//! MCAP `sequence` counts the messages of each channel from 1: a gap would be a bug here, while
+//! gaps in the envelope's own `seq` are losses upstream.
+//!
+//! Chunks are uncompressed (no C codec to build; small JSON). [`Recorder::flush`] closes the
+//! current chunk so that a file cut short (a killed shore) is readable up to there; `mcap
+//! recover` restores its index.
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::Path;
+
+use mcap::records::MessageHeader;
+use mcap::{McapError, WriteOptions, Writer};
+
+/// JSON schema of the envelope every payload travels in (`docs/protocol.md` has the bodies).
+pub const ENVELOPE_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"shoal envelope","type":"object","required":["v","kind","sender","seq","t_s","body"],"properties":{"v":{"type":"integer"},"kind":{"type":"string"},"sender":{"type":"string"},"seq":{"type":"integer"},"t_s":{"type":"number"},"body":{"type":"object"}}}"#;
+
+/// JSON schema of a liveliness record.
+pub const LIVELINESS_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"shoal liveliness","type":"object","required":["alive"],"properties":{"alive":{"type":"boolean"}}}"#;
+
+/// Writes an MCAP file.
+pub struct Recorder<W: Write + Seek> {
+    writer: Writer<W>,
+    envelope_schema: u16,
+    liveliness_schema: u16,
+    channels: HashMap<String, (u16, u32)>,
+    count: u64,
+}
+
+impl Recorder<BufWriter<File>> {
+    /// Creates (or truncates) `path`.
+    pub fn create(path: impl AsRef<Path>) -> Result<Self, McapError> {
+        let file = File::create(path)?;
+        Self::new(BufWriter::new(file))
+    }
+}
+
+impl<W: Write + Seek> Recorder<W> {
+    pub fn new(w: W) -> Result<Self, McapError> {
+        let options = WriteOptions::new()
+            .compression(None)
+            .profile("")
+            .library(concat!("shoal-shore/", env!("CARGO_PKG_VERSION")))
+            .chunk_size(Some(256 * 1024));
+        let mut writer = options.create(w)?;
+        let envelope_schema =
+            writer.add_schema("shoal.Envelope", "jsonschema", ENVELOPE_SCHEMA.as_bytes())?;
+        let liveliness_schema = writer.add_schema(
+            "shoal.Liveliness",
+            "jsonschema",
+            LIVELINESS_SCHEMA.as_bytes(),
+        )?;
+        Ok(Self {
+            writer,
+            envelope_schema,
+            liveliness_schema,
+            channels: HashMap::new(),
+            count: 0,
+        })
+    }
+
+    fn write(
+        &mut self,
+        key: &str,
+        schema: u16,
+        payload: &[u8],
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> Result<(), McapError> {
+        let (channel_id, seq) = match self.channels.get_mut(key) {
+            Some(c) => c,
+            None => {
+                let id = self
+                    .writer
+                    .add_channel(schema, key, "json", &Default::default())?;
+                self.channels.entry(key.to_owned()).or_insert((id, 0))
+            }
+        };
+        *seq = seq.wrapping_add(1);
+        let header = MessageHeader {
+            channel_id: *channel_id,
+            sequence: *seq,
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
+        self.writer.write_to_known_channel(&header, payload)?;
+        self.count += 1;
+        Ok(())
+    }
+
+    /// Records a payload received on `key`.
+    pub fn record(
+        &mut self,
+        key: &str,
+        payload: &[u8],
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> Result<(), McapError> {
+        let schema = self.envelope_schema;
+        self.write(key, schema, payload, log_time_ns, publish_time_ns)
+    }
+
+    /// Records a liveliness token appearing or disappearing on `key`.
+    pub fn record_liveliness(
+        &mut self,
+        key: &str,
+        alive: bool,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+    ) -> Result<(), McapError> {
+        let schema = self.liveliness_schema;
+        let payload: &[u8] = if alive {
+            br#"{"alive":true}"#
+        } else {
+            br#"{"alive":false}"#
+        };
+        self.write(key, schema, payload, log_time_ns, publish_time_ns)
+    }
+
+    /// Messages written so far.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// Closes the current chunk and flushes it to the file.
+    pub fn flush(&mut self) -> Result<(), McapError> {
+        self.writer.flush()
+    }
+
+    /// Writes the summary and footer; returns the number of messages and the flushed writer.
+    pub fn finish(mut self) -> Result<(u64, W), McapError> {
+        self.writer.finish()?;
+        let mut inner = self.writer.into_inner();
+        inner.flush()?;
+        Ok((self.count, inner))
+    }
+}
+
+/// One message of a recording, as read back.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Recorded {
+    /// The Zenoh key it arrived on.
+    pub topic: String,
+    /// Its place in its channel, from 1.
+    pub sequence: u32,
+    pub log_time_ns: u64,
+    pub publish_time_ns: u64,
+    pub payload: Vec<u8>,
+}
+
+/// Every message of an MCAP recording, in file order (read with the mcap crate's reader).
+pub fn read(bytes: &[u8]) -> Result<Vec<Recorded>, McapError> {
+    mcap::MessageStream::new(bytes)?
+        .map(|m| {
+            m.map(|m| Recorded {
+                topic: m.channel.topic.clone(),
+                sequence: m.sequence,
+                log_time_ns: m.log_time,
+                publish_time_ns: m.publish_time,
+                payload: m.data.into_owned(),
+            })
+        })
+        .collect()
+}
+
+/// [`read`] of a file.
+pub fn read_file(path: impl AsRef<Path>) -> Result<Vec<Recorded>, McapError> {
+    read(&std::fs::read(path)?)
+}
+
+/// Fleet time in s → MCAP nanoseconds (clamped at 0: MCAP times are unsigned).
+pub fn fleet_ns(t_s: f64) -> u64 {
+    if t_s.is_finite() && t_s > 0.0 {
+        (t_s * 1e9).round().min(u64::MAX as f64) as u64
+    } else {
+        0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::io::Cursor;
+
+    use super::*;
+
+    fn payload(key: &str, seq: u64) -> Vec<u8> {
+        format!(
+            r#"{{"v":1,"kind":"vehicle_state","sender":"{key}","seq":{seq},"t_s":{},"body":{{}}}}"#,
+            seq as f64 * 0.18
+        )
+        .into_bytes()
+    }
+
+    /// Writes N messages over a few keys, reads them back with the mcap crate's reader: all
+    /// there, in order, bytes unchanged, channel sequence counting from 1.
+    #[test]
+    fn every_message_comes_back_in_order() {
+        const N: u64 = 5000;
+        let keys = [
+            "shoal/lab/auv1/state",
+            "shoal/lab/auv2/state",
+            "shoal/lab/tank/auv1/sensors",
+        ];
+        let mut rec = Recorder::new(Cursor::new(Vec::new())).unwrap();
+        let mut expected = Vec::new();
+        for i in 0..N {
+            let key = keys[(i % 3) as usize];
+            let seq = i / 3 + 1;
+            let p = payload(key, seq);
+            rec.record(
+                key,
+                &p,
+                1_700_000_000_000_000_000 + i,
+                fleet_ns(seq as f64 * 0.18),
+            )
+            .unwrap();
+            expected.push((key, p, seq));
+            if i == N / 2 {
+                rec.flush().unwrap();
+            }
+        }
+        rec.record_liveliness("shoal/lab/auv1/alive", false, 1_800_000_000_000_000_000, 0)
+            .unwrap();
+        assert_eq!(rec.count(), N + 1);
+        let (n, cursor) = rec.finish().unwrap();
+        assert_eq!(n, N + 1);
+        let bytes = cursor.into_inner();
+        let messages: Vec<mcap::Message> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| m.unwrap())
+            .collect();
+        assert_eq!(messages.len() as u64, N + 1);
+        for (i, (m, (key, p, seq))) in messages.iter().zip(&expected).enumerate() {
+            assert_eq!(&m.channel.topic, key, "message {i}");
+            assert_eq!(m.data.as_ref(), p.as_slice(), "message {i}");
+            assert_eq!(u64::from(m.sequence), *seq, "message {i}");
+            assert_eq!(m.channel.message_encoding, "json");
+            let schema = m.channel.schema.as_ref().unwrap();
+            assert_eq!(
+                (schema.name.as_str(), schema.encoding.as_str()),
+                ("shoal.Envelope", "jsonschema")
+            );
+            assert_eq!(m.log_time, 1_700_000_000_000_000_000 + i as u64);
+        }
+        let last = messages.last().unwrap();
+        assert_eq!(last.channel.topic, "shoal/lab/auv1/alive");
+        assert_eq!(last.data.as_ref(), br#"{"alive":false}"#);
+        assert_eq!(
+            last.channel.schema.as_ref().unwrap().name,
+            "shoal.Liveliness"
+        );
+        // The summary counts them too.
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        assert_eq!(summary.stats.unwrap().message_count, N + 1);
+    }
+
+    #[test]
+    fn a_file_on_disk_round_trips() {
+        let path =
+            std::env::temp_dir().join(format!("shoal-record-test-{}.mcap", std::process::id()));
+        let mut rec = Recorder::create(&path).unwrap();
+        for i in 1..=100u64 {
+            rec.record("shoal/f/a/state", &payload("a", i), i, i)
+                .unwrap();
+        }
+        assert_eq!(rec.finish().unwrap().0, 100);
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        let seqs: Vec<u32> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| m.unwrap().sequence)
+            .collect();
+        assert_eq!(seqs, (1..=100).collect::<Vec<u32>>());
+    }
+
+    #[test]
+    fn fleet_time_in_nanoseconds() {
+        assert_eq!(fleet_ns(1.5), 1_500_000_000);
+        assert_eq!(fleet_ns(-1.0), 0);
+        assert_eq!(fleet_ns(f64::NAN), 0);
+    }
+}

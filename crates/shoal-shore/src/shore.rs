@@ -1,0 +1,1270 @@
+//! The shore station's functional core, sans-I/O: [`Shore::handle`] takes an event and the
+//! fleet time and returns what to do. No Zenoh, no clock, no thread: the shell
+//! ([`crate::node`]) turns liveliness changes, samples and query replies into [`Event`]s and
+//! carries out the [`Action`]s (queries, puts, reports).
+//!
+//! What it does, in order:
+//!
+//! 1. **Fleet registry.** Every vehicle whose liveliness token appears is registered (vehicles
+//!    outside the mission too). A token that disappears, or `state` silent for
+//!    `monitor.lost_after_s` of fleet time, makes the vehicle *lost*; a token that reappears
+//!    makes it *rejoin* (its sequence numbers are forgotten: a restarted agent counts from 1).
+//! 2. **Discovery.** It waits until every mission vehicle is present, or `discovery.timeout_s`
+//!    passes with at least `discovery.min_vehicles`.
+//! 3. **Deconfliction** of the present vehicles' paths ([`crate::deconflict`]): the mission is
+//!    refused, or later vehicles are delayed.
+//! 4. **Assignment.** Each vehicle gets a `path_assignment` query with the common start epoch
+//!    (fleet time + `start_lead_s`, plus its delay), retried every `retry_interval_s` until
+//!    acknowledged, up to `max_attempts`. A nack is reported; a nack that no retry can change
+//!    (a limit, an unsupported axis) ends the vehicle's part. A retry — or a rejoining vehicle —
+//!    whose epoch is too close or past gets the rest of its path from a new epoch
+//!    ([`crate::retime`]).
+//! 5. **Monitoring.** Tracking error e = x_d − x from each `state` against the acknowledged
+//!    path; alerts when |e| passes `monitor.max_error` (after `settle_s`), when a vehicle is
+//!    lost, and when it enters a failsafe. Heartbeats every `heartbeat_period_s`.
+//! 6. **The end.** When every vehicle has finished its path (mode `done`), or could not
+//!    (refused, unacknowledged), or every path's end plus `finish_grace_s` has passed, it
+//!    returns [`Action::Finished`] with a [`Summary`].
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+use shoal_control::ReferenceSet;
+use shoal_control::reference::angle_error;
+use shoal_msgs::keys::every_vehicle;
+use shoal_msgs::{
+    Ack, AgentMode, Axis, FailsafeCause, FailsafeMode, FailsafeTransition, Heartbeat, Inbox, Key,
+    Kind, MissionId, NackReason, NodeId, PathAssignment, PathAxes, Role, Sequencer, ShoreTopic,
+    Telemetry, VehicleId, VehicleState, VehicleTopic, encode,
+};
+
+use crate::deconflict::{Settings, Track, deconflict};
+use crate::mission::Mission;
+use crate::retime::advance_axes;
+
+/// What happened.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// Time passed: checks timers (heartbeat, retries, silence, the end).
+    Tick,
+    /// A vehicle's liveliness token (`shoal/<fleet>/<vehicle>/alive`) appeared or disappeared.
+    Alive { vehicle: VehicleId, alive: bool },
+    /// A sample arrived on `key` (the shell subscribes to `shoal/<fleet>/**`).
+    Sample { key: String, payload: Vec<u8> },
+    /// A reply to the path query `seq` sent to `vehicle`: the reply's payload, or why there was
+    /// none (an error reply, a timeout, no queryable).
+    Reply {
+        vehicle: VehicleId,
+        seq: u64,
+        reply: Result<Vec<u8>, String>,
+    },
+}
+
+/// What to do.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Action {
+    /// Send a query on `key` with `payload` and report its replies as [`Event::Reply`].
+    Query {
+        vehicle: VehicleId,
+        key: String,
+        seq: u64,
+        payload: Vec<u8>,
+    },
+    /// Put `payload` on `key`.
+    Publish { key: String, payload: Vec<u8> },
+    /// Tell the operator.
+    Report(Report),
+    /// The mission is over.
+    Finished(Summary),
+}
+
+/// How much a report matters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Level {
+    Info,
+    Warn,
+    Alarm,
+}
+
+/// Why a vehicle counts as lost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LostCause {
+    /// Its liveliness token disappeared (process death, link closed).
+    Liveliness,
+    /// No `state` for `monitor.lost_after_s`.
+    Silence,
+}
+
+/// What a report is about.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum What {
+    Discovered {
+        in_mission: bool,
+    },
+    Lost {
+        cause: LostCause,
+    },
+    Rejoined,
+    MissionPlanned {
+        start_epoch_s: f64,
+        shifts_s: BTreeMap<VehicleId, f64>,
+    },
+    MissionRejected,
+    NotDiscovered,
+    Assigned {
+        seq: u64,
+        attempt: u32,
+        start_epoch_s: f64,
+        duration_s: f64,
+    },
+    Acked {
+        seq: u64,
+        start_epoch_s: f64,
+    },
+    Nacked {
+        seq: u64,
+        reason: NackReason,
+        permanent: bool,
+    },
+    Unacknowledged {
+        attempts: u32,
+    },
+    TrackingError {
+        axis: Axis,
+        error: f64,
+        limit: f64,
+    },
+    TrackingRecovered {
+        axis: Axis,
+        error: f64,
+    },
+    FailsafeEntered {
+        mode: FailsafeMode,
+        cause: FailsafeCause,
+        alarm: bool,
+    },
+    FailsafeCleared {
+        cause: FailsafeCause,
+    },
+    BadMessage {
+        key: String,
+    },
+    VehicleDone,
+    MissionComplete {
+        success: bool,
+    },
+}
+
+/// One line for the operator.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    /// Fleet time, s.
+    pub t_s: f64,
+    pub level: Level,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vehicle: Option<VehicleId>,
+    #[serde(flatten)]
+    pub what: What,
+    pub detail: String,
+}
+
+/// How a vehicle's part of the mission ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// It reported `done` after its path.
+    Completed,
+    /// Lost at the end.
+    Lost,
+    /// In a failsafe at the end.
+    Failsafe,
+    /// It refused the path.
+    Refused,
+    /// It never acknowledged.
+    Unacknowledged,
+    /// It was not there when the mission started.
+    NotDiscovered,
+    /// The mission was refused (deconfliction) or could not start.
+    NotStarted,
+    /// None of the above, yet not done when the mission ended.
+    Unfinished,
+}
+
+/// RMS and largest |e| of one axis over the tracking samples after `settle_s`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct AxisError {
+    pub axis: Axis,
+    pub rms: f64,
+    pub max_abs: f64,
+    pub samples: u64,
+}
+
+/// One vehicle at the end.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VehicleSummary {
+    pub vehicle: VehicleId,
+    pub outcome: Outcome,
+    /// Start epoch of the last acknowledged assignment.
+    pub start_epoch_s: Option<f64>,
+    /// Deconfliction delay, s.
+    pub shift_s: f64,
+    pub attempts: u32,
+    pub nacks: u32,
+    pub times_lost: u32,
+    pub rejoins: u32,
+    pub state_messages: u64,
+    pub errors: Vec<AxisError>,
+}
+
+/// The mission at the end.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub mission: MissionId,
+    pub t_s: f64,
+    pub start_epoch_s: Option<f64>,
+    /// Every mission vehicle completed its path.
+    pub success: bool,
+    pub vehicles: Vec<VehicleSummary>,
+    /// Payloads refused by validation.
+    pub bad_messages: u64,
+}
+
+/// A registry entry, as shown to the operator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VehicleStatus {
+    pub vehicle: VehicleId,
+    pub alive: bool,
+    pub lost: bool,
+    pub in_mission: bool,
+    pub mode: Option<AgentMode>,
+    pub failsafe: FailsafeMode,
+    /// `t_s` of the last state.
+    pub last_state_t_s: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Assign {
+    Pending,
+    Acked,
+    Refused,
+    Unacknowledged,
+    /// Nothing of the path was left to assign (a late rejoin).
+    Over,
+}
+
+#[derive(Debug, Clone)]
+struct Active {
+    seq: u64,
+    start_epoch_s: f64,
+    duration_s: f64,
+    references: ReferenceSet,
+    axes: Vec<Axis>,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Stats {
+    sum_sq: f64,
+    max_abs: f64,
+    n: u64,
+    over: bool,
+}
+
+#[derive(Debug, Clone)]
+struct Slot {
+    index: usize,
+    shift_s: f64,
+    assign: Assign,
+    attempts: u32,
+    nacks: u32,
+    last_sent_s: Option<f64>,
+    /// Requests sent since the last (re)start of the assignment, by seq.
+    sent: BTreeMap<u64, PathAssignment>,
+    force_retime: bool,
+    active: Option<Active>,
+    done: bool,
+    stats: [Stats; 6],
+}
+
+#[derive(Debug, Clone)]
+struct Entry {
+    alive: bool,
+    lost: bool,
+    last_state_rx_s: Option<f64>,
+    last_state_t_s: Option<f64>,
+    mode: Option<AgentMode>,
+    failsafe: FailsafeMode,
+    state_messages: u64,
+    times_lost: u32,
+    rejoins: u32,
+}
+
+impl Entry {
+    fn new() -> Self {
+        Self {
+            alive: false,
+            lost: false,
+            last_state_rx_s: None,
+            last_state_t_s: None,
+            mode: None,
+            failsafe: FailsafeMode::Nominal,
+            state_messages: 0,
+            times_lost: 0,
+            rejoins: 0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    Discovering,
+    Running { epoch_s: f64 },
+    Finished,
+}
+
+/// The shore station of one fleet running one mission.
+#[derive(Debug, Clone)]
+pub struct Shore {
+    mission: Mission,
+    inbox: Inbox,
+    heartbeat_seq: Sequencer,
+    path_seq: BTreeMap<VehicleId, Sequencer>,
+    registry: BTreeMap<VehicleId, Entry>,
+    slots: BTreeMap<VehicleId, Slot>,
+    phase: Phase,
+    now_s: f64,
+    started_s: Option<f64>,
+    last_heartbeat_s: Option<f64>,
+    bad_messages: u64,
+}
+
+/// Nacks that no retry can change.
+fn is_final(reason: NackReason) -> bool {
+    !matches!(
+        reason,
+        NackReason::Replayed | NackReason::Stale | NackReason::StartInPast | NackReason::Failsafe
+    )
+}
+
+impl Shore {
+    pub fn new(mission: Mission) -> Self {
+        let inbox = Inbox::new(mission.fleet.clone());
+        Self {
+            mission,
+            inbox,
+            heartbeat_seq: Sequencer::new(NodeId::shore()),
+            path_seq: BTreeMap::new(),
+            registry: BTreeMap::new(),
+            slots: BTreeMap::new(),
+            phase: Phase::Discovering,
+            now_s: f64::NEG_INFINITY,
+            started_s: None,
+            last_heartbeat_s: None,
+            bad_messages: 0,
+        }
+    }
+
+    pub fn mission(&self) -> &Mission {
+        &self.mission
+    }
+
+    /// The common start epoch, once planned.
+    pub fn start_epoch_s(&self) -> Option<f64> {
+        match self.phase {
+            Phase::Running { epoch_s } => Some(epoch_s),
+            _ => None,
+        }
+    }
+
+    pub fn is_finished(&self) -> bool {
+        self.phase == Phase::Finished
+    }
+
+    /// The fleet registry.
+    pub fn registry(&self) -> Vec<VehicleStatus> {
+        self.registry
+            .iter()
+            .map(|(id, e)| VehicleStatus {
+                vehicle: id.clone(),
+                alive: e.alive,
+                lost: e.lost,
+                in_mission: self.mission.vehicle(id).is_some(),
+                mode: e.mode,
+                failsafe: e.failsafe,
+                last_state_t_s: e.last_state_t_s,
+            })
+            .collect()
+    }
+
+    /// The subscription the shell needs for [`Event::Alive`]: `shoal/<fleet>/*/alive`.
+    pub fn liveliness_key(&self) -> String {
+        every_vehicle(&self.mission.fleet, VehicleTopic::Alive)
+    }
+
+    /// Feeds one event at fleet time `now_s` (a non-finite or earlier time is ignored and the
+    /// last one kept: the shore's clock never runs backwards).
+    pub fn handle(&mut self, event: Event, now_s: f64) -> Vec<Action> {
+        if now_s.is_finite() && now_s > self.now_s {
+            self.now_s = now_s;
+        }
+        if !self.now_s.is_finite() {
+            // No finite time seen yet: nothing can be stamped.
+            return Vec::new();
+        }
+        if self.phase == Phase::Finished {
+            return Vec::new();
+        }
+        self.started_s.get_or_insert(self.now_s);
+        let mut out = Vec::new();
+        match event {
+            Event::Tick => {}
+            Event::Alive { vehicle, alive } => self.alive(vehicle, alive, &mut out),
+            Event::Sample { key, payload } => self.sample(&key, &payload, &mut out),
+            Event::Reply {
+                vehicle,
+                seq,
+                reply,
+            } => self.reply(vehicle, seq, reply, &mut out),
+        }
+        self.timers(&mut out);
+        out
+    }
+
+    fn report(
+        &self,
+        out: &mut Vec<Action>,
+        level: Level,
+        vehicle: Option<&VehicleId>,
+        what: What,
+        detail: String,
+    ) {
+        out.push(Action::Report(Report {
+            t_s: self.now_s,
+            level,
+            vehicle: vehicle.cloned(),
+            what,
+            detail,
+        }));
+    }
+
+    fn bad(
+        &mut self,
+        out: &mut Vec<Action>,
+        vehicle: Option<&VehicleId>,
+        key: &str,
+        detail: String,
+    ) {
+        self.bad_messages += 1;
+        self.report(
+            out,
+            Level::Warn,
+            vehicle,
+            What::BadMessage {
+                key: key.to_owned(),
+            },
+            detail,
+        );
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Registry
+
+    fn alive(&mut self, vehicle: VehicleId, alive: bool, out: &mut Vec<Action>) {
+        let in_mission = self.mission.vehicle(&vehicle).is_some();
+        let now = self.now_s;
+        let first = !self.registry.contains_key(&vehicle);
+        let entry = self
+            .registry
+            .entry(vehicle.clone())
+            .or_insert_with(Entry::new);
+        if alive == entry.alive && !first {
+            return;
+        }
+        entry.alive = alive;
+        if alive {
+            if first {
+                let detail = if in_mission {
+                    "liveliness token appeared".to_owned()
+                } else {
+                    "liveliness token appeared; not part of this mission".to_owned()
+                };
+                self.report(
+                    out,
+                    Level::Info,
+                    Some(&vehicle),
+                    What::Discovered { in_mission },
+                    detail,
+                );
+            } else if entry.lost {
+                entry.lost = false;
+                entry.rejoins += 1;
+                entry.last_state_rx_s = None;
+                self.report(
+                    out,
+                    Level::Info,
+                    Some(&vehicle),
+                    What::Rejoined,
+                    "liveliness token reappeared".into(),
+                );
+                self.reassign(&vehicle, out);
+            }
+        } else {
+            // A restarted agent counts from 1 again.
+            self.inbox.forget(vehicle.as_str());
+            if !entry.lost {
+                entry.lost = true;
+                entry.times_lost += 1;
+                let since = entry
+                    .last_state_t_s
+                    .map(|t| format!("; last state at t = {t:.2} s"))
+                    .unwrap_or_default();
+                self.report(
+                    out,
+                    Level::Alarm,
+                    Some(&vehicle),
+                    What::Lost {
+                        cause: LostCause::Liveliness,
+                    },
+                    format!("liveliness token disappeared at t = {now:.2} s{since}"),
+                );
+            }
+        }
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Samples
+
+    fn sample(&mut self, key: &str, payload: &[u8], out: &mut Vec<Action>) {
+        let parsed = match Key::parse(key) {
+            Ok(k) => k,
+            Err(e) => return self.bad(out, None, key, e.to_string()),
+        };
+        let Key::Vehicle { vehicle, topic, .. } = parsed else {
+            // Tank traffic, the clock, our own heartbeats: recorded by the shell, not judged.
+            return;
+        };
+        match topic {
+            VehicleTopic::State => {
+                match self.inbox.receive::<VehicleState>(key, payload, self.now_s) {
+                    Ok(env) => self.state(&vehicle, env.header.t_s, &env.body, out),
+                    Err(e) => self.bad(out, Some(&vehicle), key, e.to_string()),
+                }
+            }
+            VehicleTopic::Telemetry => {
+                if let Err(e) = self.inbox.receive::<Telemetry>(key, payload, self.now_s) {
+                    self.bad(out, Some(&vehicle), key, e.to_string());
+                }
+            }
+            VehicleTopic::Failsafe => match self
+                .inbox
+                .receive::<FailsafeTransition>(key, payload, self.now_s)
+            {
+                Ok(env) => self.failsafe(&vehicle, &env.body, out),
+                Err(e) => self.bad(out, Some(&vehicle), key, e.to_string()),
+            },
+            // Requests (ours or an operator's) and liveliness: nothing to judge.
+            VehicleTopic::Path | VehicleTopic::Cmd | VehicleTopic::Alive => {}
+        }
+    }
+
+    fn state(
+        &mut self,
+        vehicle: &VehicleId,
+        t_s: f64,
+        state: &VehicleState,
+        out: &mut Vec<Action>,
+    ) {
+        let now = self.now_s;
+        let entry = self
+            .registry
+            .entry(vehicle.clone())
+            .or_insert_with(Entry::new);
+        entry.last_state_rx_s = Some(now);
+        entry.last_state_t_s = Some(t_s);
+        entry.mode = Some(state.mode);
+        entry.state_messages += 1;
+        if entry.lost && entry.alive {
+            // It was silent, not gone: the same process (and path) carries on.
+            entry.lost = false;
+            entry.rejoins += 1;
+            self.report(
+                out,
+                Level::Info,
+                Some(vehicle),
+                What::Rejoined,
+                "state resumed".into(),
+            );
+        }
+        let settle = self.mission.monitor.settle_s;
+        let limits = self.mission.monitor.max_error;
+        let Some(slot) = self.slots.get_mut(vehicle) else {
+            return;
+        };
+        let Some(active) = &slot.active else {
+            return;
+        };
+        let mut reports = Vec::new();
+        if state.mode == AgentMode::Tracking && t_s >= active.start_epoch_s + settle {
+            let tau = (t_s - active.start_epoch_s).clamp(0.0, active.duration_s);
+            let targets = active.references.sample(tau);
+            let p = &state.pose;
+            for &axis in &active.axes {
+                let i = axis_index(axis);
+                let actual = match axis {
+                    Axis::X => p.north_m,
+                    Axis::Y => p.east_m,
+                    Axis::Z => Some(p.depth_m),
+                    Axis::Roll => Some(p.roll_rad),
+                    Axis::Pitch => Some(p.pitch_rad),
+                    Axis::Yaw => Some(p.yaw_rad),
+                };
+                let Some(x) = actual else { continue };
+                let xd = targets.axes[i].value;
+                let e = if axis.is_angle() {
+                    angle_error(xd, x)
+                } else {
+                    xd - x
+                };
+                let s = &mut slot.stats[i];
+                s.sum_sq += e * e;
+                s.max_abs = s.max_abs.max(e.abs());
+                s.n += 1;
+                if let Some(limit) = limits.get(axis) {
+                    if !s.over && e.abs() > limit {
+                        s.over = true;
+                        reports.push((
+                            Level::Warn,
+                            What::TrackingError {
+                                axis,
+                                error: e,
+                                limit,
+                            },
+                            format!(
+                                "|e_{axis}| = {:.3} {} > {limit} at t = {t_s:.2} s",
+                                e.abs(),
+                                axis.unit()
+                            ),
+                        ));
+                    } else if s.over && e.abs() < 0.8 * limit {
+                        s.over = false;
+                        reports.push((
+                            Level::Info,
+                            What::TrackingRecovered { axis, error: e },
+                            format!(
+                                "|e_{axis}| = {:.3} {} back below {limit}",
+                                e.abs(),
+                                axis.unit()
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        if state.mode == AgentMode::Done
+            && !slot.done
+            && slot.assign == Assign::Acked
+            && t_s >= active.start_epoch_s + active.duration_s - 1e-9
+        {
+            slot.done = true;
+            reports.push((
+                Level::Info,
+                What::VehicleDone,
+                format!("path finished at t = {t_s:.2} s"),
+            ));
+        }
+        for (level, what, detail) in reports {
+            self.report(out, level, Some(vehicle), what, detail);
+        }
+    }
+
+    fn failsafe(&mut self, vehicle: &VehicleId, t: &FailsafeTransition, out: &mut Vec<Action>) {
+        let entry = self
+            .registry
+            .entry(vehicle.clone())
+            .or_insert_with(Entry::new);
+        entry.failsafe = t.to;
+        let detail = format!("{:?} → {:?} ({:?}): {}", t.from, t.to, t.cause, t.detail);
+        if t.to == FailsafeMode::Nominal {
+            self.report(
+                out,
+                Level::Info,
+                Some(vehicle),
+                What::FailsafeCleared { cause: t.cause },
+                detail,
+            );
+        } else {
+            let level = if t.alarm || t.to == FailsafeMode::Stopped {
+                Level::Alarm
+            } else {
+                Level::Warn
+            };
+            let what = What::FailsafeEntered {
+                mode: t.to,
+                cause: t.cause,
+                alarm: t.alarm,
+            };
+            self.report(out, level, Some(vehicle), what, detail);
+        }
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Assignment
+
+    fn path_key(&self, vehicle: &VehicleId) -> String {
+        Key::vehicle(&self.mission.fleet, vehicle, VehicleTopic::Path).to_string()
+    }
+
+    /// The assignment for `vehicle` if sent now: the planned one while its epoch is at least
+    /// `min_lead_s` ahead, else the rest of the path from `start_lead_s` ahead.
+    fn assignment_now(&self, slot: &Slot, epoch_s: f64) -> Option<PathAssignment> {
+        let v = &self.mission.vehicles[slot.index];
+        let planned = epoch_s + slot.shift_s;
+        let now = self.now_s;
+        let a = &self.mission.assignment;
+        if planned >= now + a.min_lead_s && !slot.force_retime {
+            return Some(PathAssignment {
+                mission_id: self.mission.id.clone(),
+                start_epoch_s: planned,
+                duration_s: v.duration_s,
+                axes: v.axes.clone(),
+            });
+        }
+        let start = now + self.mission.start_lead_s;
+        let offset = (start - planned).max(0.0);
+        let rest = v.duration_s - offset;
+        // Less than a control period or so left is nothing worth sending.
+        if rest < 0.5 {
+            return None;
+        }
+        Some(PathAssignment {
+            mission_id: self.mission.id.clone(),
+            start_epoch_s: start,
+            duration_s: rest,
+            axes: advance_axes(&v.axes, offset),
+        })
+    }
+
+    fn send(&mut self, vehicle: &VehicleId, out: &mut Vec<Action>) {
+        let Phase::Running { epoch_s } = self.phase else {
+            return;
+        };
+        let Some(slot) = self.slots.get(vehicle) else {
+            return;
+        };
+        let Some(assignment) = self.assignment_now(slot, epoch_s) else {
+            let slot = self.slots.get_mut(vehicle).expect("present");
+            slot.assign = Assign::Over;
+            self.report(
+                out,
+                Level::Warn,
+                Some(vehicle),
+                What::Unacknowledged { attempts: 0 },
+                "nothing of the path is left to assign".into(),
+            );
+            return;
+        };
+        let now = self.now_s;
+        let header = self
+            .path_seq
+            .entry(vehicle.clone())
+            .or_insert_with(|| Sequencer::new(NodeId::shore()))
+            .next(now);
+        let seq = header.seq;
+        let payload = match encode(&header, &assignment) {
+            Ok(p) => p,
+            Err(e) => {
+                // The mission was validated, so this is a bug, not bad input: say so loudly.
+                let slot = self.slots.get_mut(vehicle).expect("present");
+                slot.assign = Assign::Refused;
+                self.report(
+                    out,
+                    Level::Alarm,
+                    Some(vehicle),
+                    What::MissionRejected,
+                    format!("cannot encode the path: {e}"),
+                );
+                return;
+            }
+        };
+        let key = self.path_key(vehicle);
+        let slot = self.slots.get_mut(vehicle).expect("present");
+        slot.attempts += 1;
+        slot.last_sent_s = Some(now);
+        slot.force_retime = false;
+        let attempt = slot.attempts;
+        let (start, dur) = (assignment.start_epoch_s, assignment.duration_s);
+        slot.sent.insert(seq, assignment);
+        out.push(Action::Query {
+            vehicle: vehicle.clone(),
+            key,
+            seq,
+            payload,
+        });
+        self.report(
+            out,
+            Level::Info,
+            Some(vehicle),
+            What::Assigned {
+                seq,
+                attempt,
+                start_epoch_s: start,
+                duration_s: dur,
+            },
+            format!("path query #{seq} (attempt {attempt}): start t = {start:.2} s for {dur:.2} s"),
+        );
+    }
+
+    /// A rejoining vehicle lost its path with its process: assign the rest again.
+    fn reassign(&mut self, vehicle: &VehicleId, out: &mut Vec<Action>) {
+        let Some(slot) = self.slots.get_mut(vehicle) else {
+            return;
+        };
+        if !matches!(slot.assign, Assign::Pending | Assign::Acked) || slot.done {
+            return;
+        }
+        slot.assign = Assign::Pending;
+        slot.active = None;
+        slot.attempts = 0;
+        slot.sent.clear();
+        self.send(vehicle, out);
+    }
+
+    fn reply(
+        &mut self,
+        vehicle: VehicleId,
+        seq: u64,
+        reply: Result<Vec<u8>, String>,
+        out: &mut Vec<Action>,
+    ) {
+        let key = self.path_key(&vehicle);
+        let payload = match reply {
+            Ok(p) => p,
+            // No ack: the retry timer sends again.
+            Err(_) => return,
+        };
+        let ack: Ack = match self.inbox.receive::<Ack>(&key, &payload, self.now_s) {
+            Ok(env) => env.body,
+            Err(e) => {
+                return self.bad(
+                    out,
+                    Some(&vehicle),
+                    &key,
+                    format!("reply to path query #{seq}: {e}"),
+                );
+            }
+        };
+        if ack.request_kind != Kind::PathAssignment || ack.request_seq != seq {
+            return self.bad(
+                out,
+                Some(&vehicle),
+                &key,
+                format!(
+                    "reply to path query #{seq} answers a `{}` #{}",
+                    ack.request_kind, ack.request_seq
+                ),
+            );
+        }
+        if ack
+            .mission_id
+            .as_ref()
+            .is_some_and(|m| m != &self.mission.id)
+        {
+            return self.bad(
+                out,
+                Some(&vehicle),
+                &key,
+                format!(
+                    "reply to path query #{seq} names mission {:?}",
+                    ack.mission_id
+                ),
+            );
+        }
+        let Some(slot) = self.slots.get_mut(&vehicle) else {
+            return;
+        };
+        let Some(assignment) = slot.sent.get(&seq).cloned() else {
+            // An answer to a request from before a rejoin: that process is gone.
+            return;
+        };
+        if ack.accepted {
+            let newer = slot.active.as_ref().is_none_or(|a| seq > a.seq);
+            if !newer {
+                return;
+            }
+            let first = slot.assign != Assign::Acked;
+            slot.assign = Assign::Acked;
+            let references =
+                shoal_agent::path::to_reference_set(&assignment.axes).unwrap_or_default();
+            slot.active = Some(Active {
+                seq,
+                start_epoch_s: assignment.start_epoch_s,
+                duration_s: assignment.duration_s,
+                references,
+                axes: axes_of(&assignment.axes),
+            });
+            if first {
+                self.report(
+                    out,
+                    Level::Info,
+                    Some(&vehicle),
+                    What::Acked {
+                        seq,
+                        start_epoch_s: assignment.start_epoch_s,
+                    },
+                    format!("accepted path query #{seq}"),
+                );
+            }
+        } else {
+            let reason = ack.reason.unwrap_or(NackReason::Malformed);
+            slot.nacks += 1;
+            if slot.assign == Assign::Acked {
+                // A late nack of an older retry: the acknowledged path stands.
+                return;
+            }
+            let final_ = is_final(reason);
+            if final_ {
+                slot.assign = Assign::Refused;
+            } else if matches!(reason, NackReason::StartInPast | NackReason::Stale) {
+                slot.force_retime = true;
+            }
+            let level = if final_ { Level::Alarm } else { Level::Warn };
+            let then = if final_ {
+                "; not retried"
+            } else {
+                "; will retry"
+            };
+            self.report(
+                out,
+                level,
+                Some(&vehicle),
+                What::Nacked {
+                    seq,
+                    reason,
+                    permanent: final_,
+                },
+                format!(
+                    "refused path query #{seq}: {:?}: {}{then}",
+                    reason, ack.detail
+                ),
+            );
+        }
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Timers
+
+    fn timers(&mut self, out: &mut Vec<Action>) {
+        let now = self.now_s;
+        let m = &self.mission.monitor;
+        if self
+            .last_heartbeat_s
+            .is_none_or(|t| now - t >= m.heartbeat_period_s)
+        {
+            self.last_heartbeat_s = Some(now);
+            let body = Heartbeat {
+                role: Role::Shore,
+                period_s: m.heartbeat_period_s,
+            };
+            if let Ok(payload) = encode(&self.heartbeat_seq.next(now), &body) {
+                out.push(Action::Publish {
+                    key: Key::shore(&self.mission.fleet, ShoreTopic::Heartbeat).to_string(),
+                    payload,
+                });
+            }
+        }
+        self.silence(out);
+        match self.phase {
+            Phase::Discovering => self.discovery(out),
+            Phase::Running { epoch_s } => {
+                self.retries(out);
+                self.end(epoch_s, out);
+            }
+            Phase::Finished => {}
+        }
+    }
+
+    fn silence(&mut self, out: &mut Vec<Action>) {
+        let now = self.now_s;
+        let limit = self.mission.monitor.lost_after_s;
+        let mut lost = Vec::new();
+        for (id, e) in &mut self.registry {
+            if let Some(rx) = e.last_state_rx_s
+                && e.alive
+                && !e.lost
+                && now - rx > limit
+            {
+                e.lost = true;
+                e.times_lost += 1;
+                lost.push((id.clone(), now - rx, e.last_state_t_s));
+            }
+        }
+        for (id, silent, last) in lost {
+            let last = last
+                .map(|t| format!("; last state at t = {t:.2} s"))
+                .unwrap_or_default();
+            self.report(
+                out,
+                Level::Alarm,
+                Some(&id),
+                What::Lost {
+                    cause: LostCause::Silence,
+                },
+                format!("no state for {silent:.2} s (limit {limit} s){last}"),
+            );
+        }
+    }
+
+    fn present(&self, id: &VehicleId) -> bool {
+        self.registry.get(id).is_some_and(|e| e.alive && !e.lost)
+    }
+
+    fn discovery(&mut self, out: &mut Vec<Action>) {
+        let present: Vec<usize> = (0..self.mission.vehicles.len())
+            .filter(|&i| self.present(&self.mission.vehicles[i].id))
+            .collect();
+        let all = present.len() == self.mission.vehicles.len();
+        let waited = self.now_s - self.started_s.unwrap_or(self.now_s);
+        let timed_out = waited >= self.mission.discovery.timeout_s;
+        if !all && !timed_out {
+            return;
+        }
+        for (i, v) in self.mission.vehicles.iter().enumerate() {
+            if !present.contains(&i) {
+                self.report(
+                    out,
+                    Level::Warn,
+                    Some(&v.id),
+                    What::NotDiscovered,
+                    format!("not present after {waited:.1} s"),
+                );
+            }
+        }
+        if present.len() < self.mission.min_vehicles() {
+            let detail = format!(
+                "only {} of {} vehicles present after {waited:.1} s (at least {} needed)",
+                present.len(),
+                self.mission.vehicles.len(),
+                self.mission.min_vehicles()
+            );
+            self.report(out, Level::Alarm, None, What::MissionRejected, detail);
+            return self.finish(out);
+        }
+        let tracks: Vec<Track> = present
+            .iter()
+            .map(|&i| Track::from(&self.mission.vehicles[i]))
+            .collect();
+        let shifts = match deconflict(&tracks, &Settings::from(&self.mission.deconfliction)) {
+            Ok(s) => s,
+            Err(c) => {
+                self.report(
+                    out,
+                    Level::Alarm,
+                    None,
+                    What::MissionRejected,
+                    format!("deconfliction: {c}"),
+                );
+                return self.finish(out);
+            }
+        };
+        let epoch_s = self.now_s + self.mission.start_lead_s;
+        self.phase = Phase::Running { epoch_s };
+        let mut shifts_s = BTreeMap::new();
+        for (&i, &shift_s) in present.iter().zip(&shifts) {
+            let id = self.mission.vehicles[i].id.clone();
+            shifts_s.insert(id.clone(), shift_s);
+            self.slots.insert(
+                id,
+                Slot {
+                    index: i,
+                    shift_s,
+                    assign: Assign::Pending,
+                    attempts: 0,
+                    nacks: 0,
+                    last_sent_s: None,
+                    sent: BTreeMap::new(),
+                    force_retime: false,
+                    active: None,
+                    done: false,
+                    stats: [Stats::default(); 6],
+                },
+            );
+        }
+        let detail = format!(
+            "{} vehicle(s), common start epoch t = {epoch_s:.2} s{}",
+            present.len(),
+            if shifts.iter().any(|&s| s > 0.0) {
+                " (some delayed by deconfliction)"
+            } else {
+                ""
+            }
+        );
+        self.report(
+            out,
+            Level::Info,
+            None,
+            What::MissionPlanned {
+                start_epoch_s: epoch_s,
+                shifts_s,
+            },
+            detail,
+        );
+        let ids: Vec<VehicleId> = self.slots.keys().cloned().collect();
+        for id in ids {
+            self.send(&id, out);
+        }
+    }
+
+    fn retries(&mut self, out: &mut Vec<Action>) {
+        let now = self.now_s;
+        let a = self.mission.assignment.clone();
+        let due: Vec<VehicleId> = self
+            .slots
+            .iter()
+            .filter(|(id, s)| {
+                s.assign == Assign::Pending
+                    && self.present(id)
+                    && s.last_sent_s.is_none_or(|t| now - t >= a.retry_interval_s)
+            })
+            .map(|(id, _)| id.clone())
+            .collect();
+        for id in due {
+            let slot = self.slots.get_mut(&id).expect("present");
+            if slot.attempts >= a.max_attempts {
+                slot.assign = Assign::Unacknowledged;
+                let attempts = slot.attempts;
+                self.report(
+                    out,
+                    Level::Alarm,
+                    Some(&id),
+                    What::Unacknowledged { attempts },
+                    format!("no acknowledgement after {attempts} attempts"),
+                );
+            } else {
+                self.send(&id, out);
+            }
+        }
+    }
+
+    fn end(&mut self, epoch_s: f64, out: &mut Vec<Action>) {
+        let settled = self.slots.values().all(|s| {
+            s.done
+                || matches!(
+                    s.assign,
+                    Assign::Refused | Assign::Unacknowledged | Assign::Over
+                )
+        });
+        let last_end = self
+            .slots
+            .values()
+            .map(|s| epoch_s + s.shift_s + self.mission.vehicles[s.index].duration_s)
+            .fold(epoch_s, f64::max);
+        if settled || self.now_s >= last_end + self.mission.monitor.finish_grace_s {
+            self.finish(out);
+        }
+    }
+
+    fn finish(&mut self, out: &mut Vec<Action>) {
+        let summary = self.summary();
+        self.phase = Phase::Finished;
+        let done = summary
+            .vehicles
+            .iter()
+            .filter(|v| v.outcome == Outcome::Completed)
+            .count();
+        let detail = format!(
+            "{done} of {} vehicle(s) completed their path",
+            summary.vehicles.len()
+        );
+        let level = if summary.success {
+            Level::Info
+        } else {
+            Level::Warn
+        };
+        self.report(
+            out,
+            level,
+            None,
+            What::MissionComplete {
+                success: summary.success,
+            },
+            detail,
+        );
+        out.push(Action::Finished(summary));
+    }
+
+    /// The summary as it stands now.
+    pub fn summary(&self) -> Summary {
+        let vehicles: Vec<VehicleSummary> = self
+            .mission
+            .vehicles
+            .iter()
+            .map(|v| {
+                let e = self.registry.get(&v.id);
+                let slot = self.slots.get(&v.id);
+                let outcome = match (slot, self.phase) {
+                    (None, Phase::Running { .. }) => Outcome::NotDiscovered,
+                    (None, _) => Outcome::NotStarted,
+                    (Some(s), _) if s.done => Outcome::Completed,
+                    (Some(s), _) if s.assign == Assign::Refused => Outcome::Refused,
+                    (Some(s), _) if s.assign == Assign::Unacknowledged => Outcome::Unacknowledged,
+                    _ if e.is_some_and(|e| e.lost || !e.alive) => Outcome::Lost,
+                    _ if e.is_some_and(|e| e.failsafe != FailsafeMode::Nominal) => {
+                        Outcome::Failsafe
+                    }
+                    _ => Outcome::Unfinished,
+                };
+                let errors = slot
+                    .map(|s| {
+                        Axis::ALL
+                            .into_iter()
+                            .filter(|&a| s.stats[axis_index(a)].n > 0)
+                            .map(|axis| {
+                                let st = s.stats[axis_index(axis)];
+                                AxisError {
+                                    axis,
+                                    rms: (st.sum_sq / st.n as f64).sqrt(),
+                                    max_abs: st.max_abs,
+                                    samples: st.n,
+                                }
+                            })
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                VehicleSummary {
+                    vehicle: v.id.clone(),
+                    outcome,
+                    start_epoch_s: slot.and_then(|s| s.active.as_ref().map(|a| a.start_epoch_s)),
+                    shift_s: slot.map_or(0.0, |s| s.shift_s),
+                    attempts: slot.map_or(0, |s| s.attempts),
+                    nacks: slot.map_or(0, |s| s.nacks),
+                    times_lost: e.map_or(0, |e| e.times_lost),
+                    rejoins: e.map_or(0, |e| e.rejoins),
+                    state_messages: e.map_or(0, |e| e.state_messages),
+                    errors,
+                }
+            })
+            .collect();
+        Summary {
+            mission: self.mission.id.clone(),
+            t_s: self.now_s,
+            start_epoch_s: self.start_epoch_s(),
+            success: vehicles.iter().all(|v| v.outcome == Outcome::Completed),
+            vehicles,
+            bad_messages: self.bad_messages,
+        }
+    }
+}
+
+fn axis_index(axis: Axis) -> usize {
+    shoal_agent::path::eta_index(axis)
+}
+
+fn axes_of(axes: &PathAxes) -> Vec<Axis> {
+    axes.iter().map(|(a, _)| a).collect()
+}
+
+#[cfg(test)]
+#[path = "shore_tests.rs"]
+mod tests;

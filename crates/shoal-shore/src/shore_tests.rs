@@ -1,0 +1,816 @@
+//! Unit tests of the shore's core: events in, actions out, no Zenoh and no clock.
+
+use std::path::Path;
+
+use proptest::prelude::*;
+use shoal_msgs::{
+    Ack, AgentMode, FailsafeCause, FailsafeMode, FailsafeTransition, Header, Kind, NackReason,
+    NodeId, PathAssignment, Pose, PoseRate, Reference, VehicleId, VehicleState, decode, encode,
+};
+
+use super::*;
+use crate::mission::Mission;
+
+const MISSION: &str = r#"
+mission = "m1"
+fleet = "lab"
+duration_s = 20.0
+start_lead_s = 3.0
+
+[assignment]
+retry_interval_s = 0.5
+max_attempts = 3
+
+[monitor]
+lost_after_s = 0.6
+settle_s = 1.0
+finish_grace_s = 2.0
+max_error = { z = 0.3 }
+
+[[vehicles]]
+id = "auv1"
+station_ne_m = [0.0, 0.0]
+path.z = { kind = "constant", value = 1.0 }
+
+[[vehicles]]
+id = "auv2"
+station_ne_m = [5.0, 0.0]
+path.z = { kind = "ramp", value_at_zero = 1.0, slope_per_s = 0.05 }
+"#;
+
+fn mission(text: &str) -> Mission {
+    Mission::parse(text, Path::new("m.toml")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn v(id: &str) -> VehicleId {
+    VehicleId::new(id).unwrap()
+}
+
+/// A shore and the agents' side of the conversation.
+struct Harness {
+    shore: Shore,
+    seq: std::collections::HashMap<String, u64>,
+}
+
+impl Harness {
+    fn new(text: &str) -> Self {
+        Self {
+            shore: Shore::new(mission(text)),
+            seq: Default::default(),
+        }
+    }
+
+    fn next_seq(&mut self, key: &str) -> u64 {
+        let s = self.seq.entry(key.to_owned()).or_insert(0);
+        *s += 1;
+        *s
+    }
+
+    fn header(&mut self, vehicle: &str, key: &str, t_s: f64) -> Header {
+        Header {
+            sender: NodeId::new(vehicle).unwrap(),
+            seq: self.next_seq(key),
+            t_s,
+        }
+    }
+
+    fn alive(&mut self, vehicle: &str, alive: bool, t: f64) -> Vec<Action> {
+        self.shore.handle(
+            Event::Alive {
+                vehicle: v(vehicle),
+                alive,
+            },
+            t,
+        )
+    }
+
+    fn tick(&mut self, t: f64) -> Vec<Action> {
+        self.shore.handle(Event::Tick, t)
+    }
+
+    fn state(&mut self, vehicle: &str, mode: AgentMode, depth_m: f64, t: f64) -> Vec<Action> {
+        let key = format!("shoal/lab/{vehicle}/state");
+        let h = self.header(vehicle, &key, t);
+        let body = VehicleState {
+            mode,
+            pose: Pose {
+                north_m: None,
+                east_m: None,
+                depth_m,
+                roll_rad: 0.0,
+                pitch_rad: 0.0,
+                yaw_rad: 0.0,
+            },
+            pose_rate: PoseRate {
+                north_m_s: None,
+                east_m_s: None,
+                depth_m_s: Some(0.0),
+                roll_rad_s: None,
+                pitch_rad_s: None,
+                yaw_rad_s: None,
+            },
+        };
+        let payload = encode(&h, &body).unwrap();
+        self.shore.handle(Event::Sample { key, payload }, t)
+    }
+
+    fn ack(
+        &mut self,
+        vehicle: &str,
+        seq: u64,
+        verdict: Result<(), NackReason>,
+        t: f64,
+    ) -> Vec<Action> {
+        let key = format!("shoal/lab/{vehicle}/path");
+        let h = self.header(vehicle, &key, t);
+        let body = Ack {
+            request_kind: Kind::PathAssignment,
+            request_seq: seq,
+            mission_id: Some(shoal_msgs::MissionId::new("m1").unwrap()),
+            accepted: verdict.is_ok(),
+            reason: verdict.err(),
+            detail: if verdict.is_ok() {
+                String::new()
+            } else {
+                "no".into()
+            },
+        };
+        let payload = encode(&h, &body).unwrap();
+        self.shore.handle(
+            Event::Reply {
+                vehicle: v(vehicle),
+                seq,
+                reply: Ok(payload),
+            },
+            t,
+        )
+    }
+
+    /// Both vehicles present at t = 0: the mission is planned and the first queries go out.
+    fn started(text: &str) -> (Self, Vec<Action>) {
+        let mut h = Self::new(text);
+        let mut out = h.alive("auv1", true, 0.0);
+        out.extend(h.alive("auv2", true, 0.0));
+        (h, out)
+    }
+}
+
+fn queries(actions: &[Action]) -> Vec<(VehicleId, u64, PathAssignment)> {
+    actions
+        .iter()
+        .filter_map(|a| match a {
+            Action::Query {
+                vehicle,
+                key,
+                seq,
+                payload,
+            } => {
+                assert_eq!(key, &format!("shoal/lab/{vehicle}/path"));
+                let env = decode::<PathAssignment>(payload).unwrap();
+                assert_eq!(env.header.seq, *seq);
+                assert_eq!(env.header.sender.as_str(), "shore");
+                Some((vehicle.clone(), *seq, env.body))
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+fn reports(actions: &[Action]) -> Vec<&Report> {
+    actions
+        .iter()
+        .filter_map(|a| match a {
+            Action::Report(r) => Some(r),
+            _ => None,
+        })
+        .collect()
+}
+
+fn find(actions: &[Action], pred: impl Fn(&What) -> bool) -> Option<&Report> {
+    reports(actions).into_iter().find(|r| pred(&r.what))
+}
+
+fn summary(actions: &[Action]) -> Option<&Summary> {
+    actions.iter().find_map(|a| match a {
+        Action::Finished(s) => Some(s),
+        _ => None,
+    })
+}
+
+#[test]
+fn waits_for_every_vehicle_then_assigns_a_common_epoch() {
+    let mut h = Harness::new(MISSION);
+    let out = h.alive("auv1", true, 0.0);
+    assert!(queries(&out).is_empty());
+    assert!(find(&out, |w| matches!(w, What::Discovered { in_mission: true })).is_some());
+    // The first event also sends the first heartbeat.
+    let hb = out.iter().find_map(|a| match a {
+        Action::Publish { key, payload } => Some((key.clone(), payload.clone())),
+        _ => None,
+    });
+    let (key, payload) = hb.expect("a heartbeat");
+    assert_eq!(key, "shoal/lab/shore/heartbeat");
+    assert_eq!(
+        decode::<shoal_msgs::Heartbeat>(&payload)
+            .unwrap()
+            .body
+            .period_s,
+        0.5
+    );
+
+    let out = h.alive("stranger", true, 0.5);
+    assert!(
+        find(&out, |w| matches!(
+            w,
+            What::Discovered { in_mission: false }
+        ))
+        .is_some()
+    );
+    assert!(queries(&out).is_empty());
+
+    let out = h.alive("auv2", true, 1.0);
+    let planned = find(&out, |w| matches!(w, What::MissionPlanned { .. })).expect("planned");
+    let What::MissionPlanned { start_epoch_s, .. } = planned.what else {
+        unreachable!()
+    };
+    assert_eq!(start_epoch_s, 4.0);
+    let q = queries(&out);
+    assert_eq!(q.len(), 2);
+    for (vehicle, _, a) in &q {
+        assert_eq!(a.start_epoch_s, 4.0, "{vehicle}");
+        assert_eq!(a.duration_s, 20.0);
+        assert_eq!(a.mission_id.as_str(), "m1");
+    }
+    assert_eq!(
+        q[1].2.axes.z,
+        Some(Reference::Ramp {
+            value_at_zero: 1.0,
+            slope_per_s: 0.05
+        })
+    );
+    assert_eq!(h.shore.start_epoch_s(), Some(4.0));
+    assert_eq!(h.shore.registry().len(), 3);
+}
+
+#[test]
+fn retries_until_acknowledged_and_no_longer() {
+    let (mut h, out) = Harness::started(MISSION);
+    let first = queries(&out);
+    assert_eq!(first.len(), 2);
+    assert!(queries(&h.tick(0.3)).is_empty(), "too early to retry");
+    let retry = queries(&h.tick(0.5));
+    assert_eq!(retry.len(), 2, "both retried after retry_interval_s");
+    assert!(retry[0].1 > first[0].1, "a retry is a new request");
+    assert_eq!(
+        retry[0].2, first[0].2,
+        "with the same path while the epoch is ahead"
+    );
+
+    let out = h.ack("auv1", retry[0].1, Ok(()), 0.6);
+    assert!(find(&out, |w| matches!(w, What::Acked { .. })).is_some());
+    // A late ack of the first request changes nothing.
+    assert!(reports(&h.ack("auv1", first[0].1, Ok(()), 0.7)).is_empty());
+    let out = h.tick(1.0);
+    let q = queries(&out);
+    assert_eq!(
+        q.len(),
+        1,
+        "only the unacknowledged vehicle is retried: {q:?}"
+    );
+    assert_eq!(q[0].0.as_str(), "auv2");
+}
+
+#[test]
+fn gives_up_after_max_attempts() {
+    let (mut h, _) = Harness::started(MISSION);
+    h.ack("auv1", 1, Ok(()), 0.1);
+    h.tick(0.5);
+    h.tick(1.0);
+    let out = h.tick(1.5);
+    let r = find(&out, |w| matches!(w, What::Unacknowledged { attempts: 3 })).expect("gave up");
+    assert_eq!(r.vehicle.as_ref().unwrap().as_str(), "auv2");
+    assert_eq!(r.level, Level::Alarm);
+    assert!(queries(&h.tick(5.0)).is_empty());
+}
+
+#[test]
+fn nacks_are_reported_final_ones_not_retried() {
+    let (mut h, out) = Harness::started(MISSION);
+    let q = queries(&out);
+    let out = h.ack("auv1", q[0].1, Err(NackReason::DepthLimit), 0.1);
+    let r = find(&out, |w| {
+        matches!(
+            w,
+            What::Nacked {
+                permanent: true,
+                reason: NackReason::DepthLimit,
+                ..
+            }
+        )
+    })
+    .unwrap();
+    assert_eq!(r.level, Level::Alarm);
+    assert!(r.detail.contains("not retried"), "{}", r.detail);
+    let out = h.ack("auv2", q[1].1, Err(NackReason::Failsafe), 0.1);
+    assert!(
+        find(&out, |w| matches!(
+            w,
+            What::Nacked {
+                permanent: false,
+                ..
+            }
+        ))
+        .is_some()
+    );
+    let retried = queries(&h.tick(0.5));
+    assert_eq!(retried.len(), 1);
+    assert_eq!(retried[0].0.as_str(), "auv2");
+}
+
+#[test]
+fn a_start_in_the_past_nack_retimes_the_rest_of_the_path() {
+    let (mut h, out) = Harness::started(MISSION);
+    let q = queries(&out);
+    h.ack("auv1", q[0].1, Ok(()), 0.0);
+    h.ack("auv2", q[1].1, Err(NackReason::StartInPast), 0.2);
+    let retry = queries(&h.tick(1.0));
+    let (_, _, a) = &retry[0];
+    // Re-timed: new epoch now + lead, path advanced by the difference, same end.
+    assert_eq!(a.start_epoch_s, 4.0);
+    assert_eq!(a.start_epoch_s + a.duration_s, 3.0 + 20.0);
+    assert_eq!(
+        a.axes.z,
+        Some(Reference::Ramp {
+            value_at_zero: 1.0 + 0.05 * 1.0,
+            slope_per_s: 0.05
+        })
+    );
+}
+
+#[test]
+fn liveliness_loss_is_reported_at_once_and_a_restarted_agent_rejoins() {
+    let (mut h, out) = Harness::started(MISSION);
+    let q = queries(&out);
+    h.ack("auv1", q[0].1, Ok(()), 0.0);
+    h.ack("auv2", q[1].1, Ok(()), 0.0);
+    for k in 0..40 {
+        let t = 3.0 + k as f64 * 0.18;
+        h.state("auv1", AgentMode::Tracking, 1.0, t);
+        h.state("auv2", AgentMode::Tracking, 1.0 + 0.05 * (t - 3.0), t);
+    }
+    let t_kill = 3.0 + 40.0 * 0.18;
+    let out = h.alive("auv2", false, t_kill);
+    let r = find(&out, |w| {
+        matches!(
+            w,
+            What::Lost {
+                cause: LostCause::Liveliness
+            }
+        )
+    })
+    .expect("lost");
+    assert_eq!(r.t_s, t_kill);
+    assert!(
+        r.detail.contains("last state at t = 10.02 s"),
+        "{}",
+        r.detail
+    );
+    // The other one carries on, without alerts.
+    let out = h.state("auv1", AgentMode::Tracking, 1.0, t_kill + 0.18);
+    assert!(reports(&out).is_empty(), "{out:?}");
+
+    // The restarted agent counts from 1 again and gets the rest of its path.
+    h.seq.retain(|k, _| !k.contains("auv2"));
+    let out = h.alive("auv2", true, 15.0);
+    assert!(find(&out, |w| matches!(w, What::Rejoined)).is_some());
+    let q = queries(&out);
+    assert_eq!(q.len(), 1);
+    let a = &q[0].2;
+    assert_eq!(a.start_epoch_s, 18.0);
+    assert_eq!(a.duration_s, 5.0, "the same end as planned (t = 23 s)");
+    assert_eq!(
+        a.axes.z,
+        Some(Reference::Ramp {
+            value_at_zero: 1.0 + 0.05 * 15.0,
+            slope_per_s: 0.05
+        })
+    );
+    let out = h.state("auv2", AgentMode::Idle, 0.0, 15.1);
+    assert!(
+        find(&out, |w| matches!(w, What::BadMessage { .. })).is_none(),
+        "seq 1 accepted after the restart"
+    );
+    let out = h.ack("auv2", q[0].1, Ok(()), 15.2);
+    assert!(
+        find(
+            &out,
+            |w| matches!(w, What::Acked { start_epoch_s, .. } if *start_epoch_s == 18.0)
+        )
+        .is_some()
+    );
+    let s = h.shore.summary();
+    assert_eq!((s.vehicles[1].times_lost, s.vehicles[1].rejoins), (1, 1));
+}
+
+#[test]
+fn silence_makes_a_vehicle_lost_within_the_limit() {
+    let (mut h, out) = Harness::started(MISSION);
+    for (v, seq, _) in queries(&out) {
+        h.ack(v.as_str(), seq, Ok(()), 0.1);
+    }
+    let mut t = 3.0;
+    for _ in 0..10 {
+        h.state("auv1", AgentMode::Tracking, 1.0, t);
+        h.state("auv2", AgentMode::Tracking, 1.0, t);
+        t += 0.18;
+    }
+    let last = t - 0.18;
+    let mut lost_at = None;
+    for _ in 0..10 {
+        let out = h.state("auv1", AgentMode::Tracking, 1.0, t);
+        if let Some(r) = find(&out, |w| {
+            matches!(
+                w,
+                What::Lost {
+                    cause: LostCause::Silence
+                }
+            )
+        }) {
+            assert_eq!(r.vehicle.as_ref().unwrap().as_str(), "auv2");
+            lost_at = Some(r.t_s);
+            break;
+        }
+        t += 0.18;
+    }
+    let lost_at = lost_at.expect("auv2 reported lost");
+    assert!(
+        lost_at - last > 0.6 && lost_at - last <= 0.6 + 0.18 + 1e-9,
+        "{}",
+        lost_at - last
+    );
+    // Its states resume: the same process carries on.
+    let out = h.state("auv2", AgentMode::Tracking, 1.0, t + 0.18);
+    assert!(find(&out, |w| matches!(w, What::Rejoined)).is_some());
+}
+
+#[test]
+fn tracking_error_alerts_after_settling_and_recovers() {
+    let (mut h, out) = Harness::started(MISSION);
+    for (v, seq, _) in queries(&out) {
+        h.ack(v.as_str(), seq, Ok(()), 0.1);
+    }
+    // Before the epoch plus settle_s, errors are not judged.
+    assert!(reports(&h.state("auv1", AgentMode::Tracking, 3.0, 3.5)).is_empty());
+    let out = h.state("auv1", AgentMode::Tracking, 1.5, 4.5);
+    let r = find(&out, |w| {
+        matches!(w, What::TrackingError { axis: Axis::Z, .. })
+    })
+    .expect("alert");
+    assert_eq!(r.level, Level::Warn);
+    assert!(r.detail.contains("|e_z| = 0.500 m > 0.3"), "{}", r.detail);
+    assert!(
+        reports(&h.state("auv1", AgentMode::Tracking, 1.5, 4.7)).is_empty(),
+        "one alert per excursion"
+    );
+    assert!(
+        reports(&h.state("auv1", AgentMode::Tracking, 1.27, 4.9)).is_empty(),
+        "hysteresis"
+    );
+    let out = h.state("auv1", AgentMode::Tracking, 1.1, 5.1);
+    assert!(
+        find(&out, |w| matches!(
+            w,
+            What::TrackingRecovered { axis: Axis::Z, .. }
+        ))
+        .is_some()
+    );
+    let s = h.shore.summary();
+    let e = &s.vehicles[0].errors[0];
+    assert_eq!((e.axis, e.samples), (Axis::Z, 4));
+    assert!((e.max_abs - 0.5).abs() < 1e-12);
+}
+
+#[test]
+fn failsafe_transitions_raise_alerts() {
+    let (mut h, _) = Harness::started(MISSION);
+    let key = "shoal/lab/auv1/failsafe".to_string();
+    let send = |h: &mut Harness, to, cause, alarm, t| {
+        let hd = h.header("auv1", &key, t);
+        let body = FailsafeTransition {
+            from: FailsafeMode::Nominal,
+            to,
+            cause,
+            alarm,
+            active: vec![],
+            detail: "test".into(),
+        };
+        h.shore.handle(
+            Event::Sample {
+                key: key.clone(),
+                payload: encode(&hd, &body).unwrap(),
+            },
+            t,
+        )
+    };
+    let out = send(
+        &mut h,
+        FailsafeMode::Hold,
+        FailsafeCause::ShoreLinkLost,
+        false,
+        5.0,
+    );
+    let r = find(&out, |w| {
+        matches!(
+            w,
+            What::FailsafeEntered {
+                mode: FailsafeMode::Hold,
+                ..
+            }
+        )
+    })
+    .unwrap();
+    assert_eq!(r.level, Level::Warn);
+    let out = send(
+        &mut h,
+        FailsafeMode::Stopped,
+        FailsafeCause::NonFiniteOutput,
+        true,
+        6.0,
+    );
+    assert_eq!(
+        find(&out, |w| matches!(w, What::FailsafeEntered { .. }))
+            .unwrap()
+            .level,
+        Level::Alarm
+    );
+    let out = send(
+        &mut h,
+        FailsafeMode::Nominal,
+        FailsafeCause::OperatorResume,
+        false,
+        7.0,
+    );
+    assert!(find(&out, |w| matches!(w, What::FailsafeCleared { .. })).is_some());
+}
+
+#[test]
+fn the_mission_ends_when_every_vehicle_is_done() {
+    let (mut h, out) = Harness::started(MISSION);
+    for (v, seq, _) in queries(&out) {
+        h.ack(v.as_str(), seq, Ok(()), 0.1);
+    }
+    let out = h.state("auv1", AgentMode::Done, 1.0, 23.0);
+    assert!(find(&out, |w| matches!(w, What::VehicleDone)).is_some());
+    assert!(summary(&out).is_none());
+    let out = h.state("auv2", AgentMode::Done, 2.0, 23.1);
+    let s = summary(&out).expect("finished");
+    assert!(s.success);
+    assert!(s.vehicles.iter().all(|v| v.outcome == Outcome::Completed));
+    assert!(
+        find(&out, |w| matches!(
+            w,
+            What::MissionComplete { success: true }
+        ))
+        .is_some()
+    );
+    assert!(h.shore.is_finished());
+    assert!(h.tick(30.0).is_empty(), "nothing after the end");
+}
+
+#[test]
+fn the_mission_ends_after_the_grace_period_with_honest_outcomes() {
+    let (mut h, out) = Harness::started(MISSION);
+    let q = queries(&out);
+    h.ack("auv1", q[0].1, Ok(()), 0.1);
+    h.ack("auv2", q[1].1, Ok(()), 0.1);
+    h.state("auv1", AgentMode::Done, 1.0, 23.0);
+    h.alive("auv2", false, 10.0);
+    assert!(summary(&h.tick(24.9)).is_none());
+    let out = h.tick(25.0);
+    let s = summary(&out).expect("ended at the last end + finish_grace_s");
+    assert!(!s.success);
+    assert_eq!(s.vehicles[0].outcome, Outcome::Completed);
+    assert_eq!(s.vehicles[1].outcome, Outcome::Lost);
+}
+
+#[test]
+fn missing_vehicles_after_the_timeout() {
+    let text = format!("{MISSION}\n[discovery]\ntimeout_s = 5.0\nmin_vehicles = 1\n");
+    let mut h = Harness::new(&text);
+    h.alive("auv1", true, 0.0);
+    assert!(queries(&h.tick(4.9)).is_empty());
+    let out = h.tick(5.0);
+    assert_eq!(
+        find(&out, |w| matches!(w, What::NotDiscovered))
+            .unwrap()
+            .vehicle
+            .as_ref()
+            .unwrap()
+            .as_str(),
+        "auv2"
+    );
+    assert_eq!(queries(&out).len(), 1);
+    // The latecomer is registered, not assigned: the plan was made without it.
+    assert!(
+        queries(&h.alive("auv2", true, 6.0))
+            .iter()
+            .all(|(v, _, _)| v.as_str() == "auv1")
+    );
+
+    let text = format!("{MISSION}\n[discovery]\ntimeout_s = 5.0\n");
+    let mut h = Harness::new(&text);
+    h.alive("auv1", true, 0.0);
+    let out = h.tick(5.0);
+    assert!(
+        find(&out, |w| matches!(w, What::MissionRejected))
+            .unwrap()
+            .detail
+            .contains("only 1 of 2")
+    );
+    assert_eq!(
+        summary(&out).unwrap().vehicles[1].outcome,
+        Outcome::NotStarted
+    );
+}
+
+#[test]
+fn conflicting_paths_are_rejected_or_shifted() {
+    let close = MISSION.replace("[5.0, 0.0]", "[0.2, 0.0]");
+    let rejecting = format!("{close}\n[deconfliction]\nstrategy = \"reject\"\n");
+    let (_, out) = Harness::started(&rejecting);
+    let r = find(&out, |w| matches!(w, What::MissionRejected)).expect("rejected");
+    assert!(r.detail.contains("`auv1` and `auv2`"), "{}", r.detail);
+    assert!(queries(&out).is_empty());
+    assert!(summary(&out).is_some());
+
+    // auv2 dives from 1 m at 5 cm/s: after a delay it is still at 1 m while auv1 is there —
+    // no delay clears it, so even time-shift refuses. With auv2 starting deeper, the delay
+    // does not matter and the plan is accepted unshifted.
+    let (_, out) = Harness::started(&close);
+    assert!(find(&out, |w| matches!(w, What::MissionRejected)).is_some());
+    let deeper = close.replace("value_at_zero = 1.0", "value_at_zero = 3.0");
+    let (_, out) = Harness::started(&deeper);
+    assert_eq!(queries(&out).len(), 2);
+}
+
+#[test]
+fn time_shifted_vehicles_get_a_later_epoch() {
+    // Two vehicles crossing at the origin 5 s after the start: the second is delayed.
+    let text = r#"
+mission = "m1"
+fleet = "lab"
+duration_s = 10.0
+[deconfliction]
+safety_distance_m = 1.0
+[[vehicles]]
+id = "north"
+path.x = { kind = "ramp", value_at_zero = -5.0, slope_per_s = 1.0 }
+path.y = { kind = "constant", value = 0.0 }
+path.z = { kind = "constant", value = 2.0 }
+[[vehicles]]
+id = "east"
+path.x = { kind = "constant", value = 0.0 }
+path.y = { kind = "ramp", value_at_zero = -5.0, slope_per_s = 1.0 }
+path.z = { kind = "constant", value = 2.0 }
+"#;
+    let mut h = Harness::new(text);
+    h.alive("north", true, 0.0);
+    let out = h.alive("east", true, 0.0);
+    let q = queries(&out);
+    assert_eq!(q.len(), 2);
+    let epoch = |name: &str| {
+        q.iter()
+            .find(|(v, _, _)| v.as_str() == name)
+            .unwrap()
+            .2
+            .start_epoch_s
+    };
+    assert_eq!(epoch("north"), 3.0);
+    assert_eq!(epoch("east"), 5.0, "delayed by 2 s");
+    let planned = find(&out, |w| matches!(w, What::MissionPlanned { .. })).unwrap();
+    assert!(planned.detail.contains("delayed"), "{}", planned.detail);
+}
+
+#[test]
+fn bad_payloads_are_reported_never_fatal() {
+    let (mut h, _) = Harness::started(MISSION);
+    let out = h.shore.handle(
+        Event::Sample {
+            key: "shoal/lab/auv1/state".into(),
+            payload: b"{\"v\":2}".to_vec(),
+        },
+        3.0,
+    );
+    let r = find(&out, |w| matches!(w, What::BadMessage { .. })).unwrap();
+    assert!(r.detail.contains("version 2"), "{}", r.detail);
+    let out = h.shore.handle(
+        Event::Sample {
+            key: "not/a/key".into(),
+            payload: vec![],
+        },
+        3.0,
+    );
+    assert!(find(&out, |w| matches!(w, What::BadMessage { .. })).is_some());
+    // A replayed state.
+    h.state("auv1", AgentMode::Idle, 1.0, 3.1);
+    h.seq.insert("shoal/lab/auv1/state".into(), 0);
+    let out = h.state("auv1", AgentMode::Idle, 1.0, 3.2);
+    assert!(
+        find(&out, |w| matches!(w, What::BadMessage { .. }))
+            .unwrap()
+            .detail
+            .contains("replayed")
+    );
+    // Tank traffic and the clock are not judged.
+    let out = h.shore.handle(
+        Event::Sample {
+            key: "shoal/lab/tank/auv1/sensors".into(),
+            payload: b"garbage".to_vec(),
+        },
+        3.3,
+    );
+    assert!(reports(&out).is_empty());
+    assert_eq!(h.shore.summary().bad_messages, 3);
+}
+
+#[test]
+fn a_reply_error_is_retried_and_a_stray_ack_is_refused() {
+    let (mut h, out) = Harness::started(MISSION);
+    let q = queries(&out);
+    let out = h.shore.handle(
+        Event::Reply {
+            vehicle: v("auv1"),
+            seq: q[0].1,
+            reply: Err("timeout".into()),
+        },
+        0.1,
+    );
+    assert!(reports(&out).is_empty());
+    assert_eq!(queries(&h.tick(0.5)).len(), 2);
+    // An ack that answers another request number.
+    let key = "shoal/lab/auv1/path";
+    let hd = h.header("auv1", key, 0.6);
+    let body = Ack {
+        request_kind: Kind::Command,
+        request_seq: 99,
+        mission_id: None,
+        accepted: true,
+        reason: None,
+        detail: String::new(),
+    };
+    let out = h.shore.handle(
+        Event::Reply {
+            vehicle: v("auv1"),
+            seq: q[0].1,
+            reply: Ok(encode(&hd, &body).unwrap()),
+        },
+        0.6,
+    );
+    assert!(find(&out, |w| matches!(w, What::BadMessage { .. })).is_some());
+}
+
+#[test]
+fn reports_serialise_as_flat_json() {
+    let r = Report {
+        t_s: 1.5,
+        level: Level::Alarm,
+        vehicle: Some(v("auv2")),
+        what: What::Lost {
+            cause: LostCause::Liveliness,
+        },
+        detail: "gone".into(),
+    };
+    assert_eq!(
+        serde_json::to_string(&r).unwrap(),
+        r#"{"t_s":1.5,"level":"alarm","vehicle":"auv2","event":"lost","cause":"liveliness","detail":"gone"}"#
+    );
+}
+
+#[test]
+fn time_never_runs_backwards_and_nan_is_ignored() {
+    let mut h = Harness::new(MISSION);
+    assert!(
+        h.shore.handle(Event::Tick, f64::NAN).is_empty(),
+        "no time yet"
+    );
+    h.alive("auv1", true, 5.0);
+    let out = h.alive("auv2", true, 1.0);
+    let planned = find(&out, |w| matches!(w, What::MissionPlanned { .. })).unwrap();
+    assert_eq!(planned.t_s, 5.0);
+}
+
+proptest! {
+    /// Whatever arrives on whatever key, the shore answers with reports, never a panic.
+    #[test]
+    fn arbitrary_payloads_never_panic(
+        topic in prop::sample::select(vec!["state", "telemetry", "failsafe", "path", "cmd", "alive"]),
+        vehicle in "[a-z0-9]{1,8}",
+        payload in prop::collection::vec(any::<u8>(), 0..300),
+        t in -1e3f64..1e3,
+    ) {
+        let (mut h, _) = Harness::started(MISSION);
+        let key = format!("shoal/lab/{vehicle}/{topic}");
+        let _ = h.shore.handle(Event::Sample { key, payload: payload.clone() }, t);
+        let _ = h.shore.handle(Event::Reply { vehicle: v("auv1"), seq: 1, reply: Ok(payload) }, t);
+    }
+}

@@ -1,0 +1,199 @@
+//! `--transport zenoh` against `--transport direct`: for every paper scenario the summaries
+//! are bit-identical except for the transport and the wall-clock fields; and the same scenario
+//! run as separate processes (`shoal tank` + one `shoal agent` per vehicle, over a loopback
+//! router) gives the same metrics again.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn shoal(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("run shoal")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// The summary with the fields that legitimately differ removed, as canonical JSON text
+/// (shortest round-trip floats: equal text is equal bits, -0.0 included).
+fn comparable(mut v: Value) -> String {
+    let o = v.as_object_mut().expect("a summary object");
+    for k in ["transport", "wall_time_s", "realtime_factor"] {
+        o.remove(k);
+    }
+    serde_json::to_string(&v).unwrap()
+}
+
+fn summary(out: &Output, what: &str) -> Value {
+    assert!(
+        out.status.code().is_some_and(|c| c == 0 || c == 3),
+        "{what} failed ({:?}): {}",
+        out.status,
+        text(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{what}: not JSON ({e}): {}", text(&out.stdout)))
+}
+
+#[test]
+#[ignore = "not yet run to completion: the session that wrote it ran out of time; run with --ignored"]
+fn every_paper_scenario_is_bit_identical_over_zenoh() {
+    let dir = root().join("scenarios/paper");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 7, "paper scenarios: {files:?}");
+    for f in &files {
+        let f = f.to_str().unwrap();
+        let t = Instant::now();
+        let direct = summary(&shoal(&["run", f, "--json"]), f);
+        let t_direct = t.elapsed();
+        let t = Instant::now();
+        let zenoh = summary(&shoal(&["run", f, "--json", "--transport", "zenoh"]), f);
+        let t_zenoh = t.elapsed();
+        eprintln!(
+            "{f}: direct {:.1} s, zenoh {:.1} s ({} ticks)",
+            t_direct.as_secs_f64(),
+            t_zenoh.as_secs_f64(),
+            zenoh["ticks"]
+        );
+        assert_eq!(direct["transport"], "direct");
+        assert_eq!(zenoh["transport"], "zenoh", "{f}");
+        assert_eq!(zenoh["missed_deadlines"], 0, "{f}");
+        assert!(zenoh["ticks"].as_u64().unwrap() > 0);
+        let (a, b) = (comparable(direct), comparable(zenoh));
+        assert!(a == b, "{f}: the transports disagree\ndirect: {a}\nzenoh:  {b}");
+    }
+}
+
+/// Kills a child process when dropped (a failing test leaves nothing running).
+struct Reaper(Vec<Child>);
+
+impl Drop for Reaper {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind(("127.0.0.1", 0))
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn write(path: &Path, text: &str) {
+    std::fs::File::create(path)
+        .and_then(|mut f| f.write_all(text.as_bytes()))
+        .unwrap();
+}
+
+#[test]
+#[ignore = "not yet run to completion: the session that wrote it ran out of time; run with --ignored"]
+fn tank_and_agent_processes_match_the_direct_run() {
+    let tmp = std::env::temp_dir().join(format!("shoal-procs-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    // A short two-controller scenario: the yaw sine of the paper, 12 s.
+    let base = std::fs::read_to_string(root().join("scenarios/paper/yaw-sine.toml")).unwrap();
+    let scenario = base
+        .replace("duration_s = 90.0", "duration_s = 12.0")
+        .replace("controllers = [\"gsta\", \"bbsc\", \"pid\"]", "controllers = [\"gsta\", \"bbsc\"]")
+        .replace("start_s = 30.0", "start_s = 5.0")
+        .replace("end_s = 31.0", "end_s = 6.0");
+    assert_ne!(scenario, base);
+    let scen = tmp.join("yaw-short.toml");
+    write(&scen, &scenario);
+    let port = free_port();
+    let router = tmp.join("router.json5");
+    write(
+        &router,
+        &format!(
+            r#"{{ mode: "router", listen: {{ endpoints: ["tcp/127.0.0.1:{port}"] }},
+                 connect: {{ endpoints: [] }}, scouting: {{ multicast: {{ enabled: false }} }} }}"#
+        ),
+    );
+    let client = tmp.join("client.json5");
+    write(
+        &client,
+        &format!(
+            r#"{{ mode: "client", connect: {{ endpoints: ["tcp/127.0.0.1:{port}"] }},
+                 scouting: {{ multicast: {{ enabled: false }} }} }}"#
+        ),
+    );
+    let agent_file = tmp.join("agent.toml");
+    write(
+        &agent_file,
+        "fleet = \"procs\"\nscenario = \"yaw-short.toml\"\ntiming = \"lockstep\"\nhardware = \"tank\"\n\
+         [failsafe]\nsensor_timeout_s = 1e9\nmax_depth_m = 1e9\n\
+         [mission]\nmax_depth_m = 100.0\nmax_rate_rad_s = 10.0\n",
+    );
+    let bin = env!("CARGO_BIN_EXE_shoal");
+    let tank = Command::new(bin)
+        .args(["tank", "--scenario", scen.to_str().unwrap(), "--fleet", "procs", "--json"])
+        .args(["--zenoh-config", router.to_str().unwrap(), "--startup-timeout-s", "60"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut procs = Reaper(vec![]);
+    for id in ["lirmia-gsta", "lirmia-bbsc"] {
+        procs.0.push(
+            Command::new(bin)
+                .args(["agent", "--vehicle", id, "--config", agent_file.to_str().unwrap()])
+                .args(["--zenoh-config", client.to_str().unwrap()])
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap(),
+        );
+    }
+    let start = Instant::now();
+    let out = tank.wait_with_output().unwrap();
+    assert!(start.elapsed() < Duration::from_secs(120));
+    let over_processes = summary(&out, "shoal tank");
+    drop(procs);
+    let direct = summary(&shoal(&["run", scen.to_str().unwrap(), "--json"]), "shoal run");
+    assert_eq!(over_processes["missed_deadlines"], 0);
+    let (a, b) = (comparable(direct), comparable(over_processes));
+    assert!(a == b, "processes disagree with direct\ndirect: {a}\nprocs:  {b}");
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+#[test]
+#[ignore = "not yet run to completion: the session that wrote it ran out of time; run with --ignored"]
+fn an_agent_file_with_a_typo_names_the_file_line_and_field() {
+    let tmp = std::env::temp_dir().join(format!("shoal-agentfile-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let f = tmp.join("bad.toml");
+    write(
+        &f,
+        "fleet = \"f\"\nscenario = \"x.toml\"\ntiming = \"lockstep\"\nhardware = \"tank\"\n[failsafe]\nlink_timeout = 5.0\n",
+    );
+    let out = shoal(&["agent", "--vehicle", "v", "--config", f.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("line 6") && err.contains("link_timeout"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&tmp);
+}

@@ -10,6 +10,20 @@
 //!   enough, driven into each other and the walls: rapier's contact solver works every substep.
 //!
 //! Run: `cargo bench -p shoal-tank --bench tank`.
+//!
+//! Measured on the 2-core dev machine (load ≈ 1–2 from other builds), wall time per simulated
+//! second and the real-time factor:
+//!
+//! | vehicles | free | free, rapier every substep | crowded |
+//! |---|---|---|---|
+//! | 1 | 0.15 ms (6700×) | 0.46 ms (2200×) | 1.2 ms (860×) |
+//! | 4 | 0.54 ms (1850×) | 1.1 ms (900×) | 2.6 ms (380×) |
+//! | 16 | 2.3 ms (440×) | 3.0 ms (330×) | 4.9 ms (205×) |
+//! | 64 | 7.2 ms (140×) | 10.0 ms (100×) | 18.5 ms (54×) |
+//!
+//! In free motion ~70 % of the time is `shoal_dynamics::rk4_step` (≈ 1 µs per vehicle and
+//! substep: 4 derivatives with generic 6×6 Coriolis matrices and 3 sincos each); the 1000× goal
+//! for 16 vehicles needs a faster model evaluation there, not in the tank.
 
 use std::hint::black_box;
 

@@ -89,7 +89,9 @@ impl VehicleSpec {
     }
 }
 
-/// A vehicle's place in the tank (insertion order, from 0).
+/// A vehicle's place in the tank (insertion order, from 0), handed out by
+/// [`Tank::add_vehicle`]. The methods that take one index the tank's vehicles directly: an
+/// index from another tank with fewer vehicles panics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct VehicleIndex(usize);
 

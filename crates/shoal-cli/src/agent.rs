@@ -21,8 +21,8 @@ use serde::Deserialize;
 use shoal_agent::{Agent, ControlStack, FailsafeConfig, MissionConfig, Node, NodeConfig, Timing};
 use shoal_control::{Autopilot, AutopilotConfig, WrenchLimitSource};
 use shoal_dynamics::{ThrusterSet, Vehicle};
-use shoal_link::session::{self, CLOSE_TIMEOUT, OPEN_TIMEOUT};
 use shoal_link::TankLink;
+use shoal_link::session::{self, CLOSE_TIMEOUT, OPEN_TIMEOUT};
 use shoal_msgs::{Axis as WireAxis, FleetId, Freshness, PathAxes, Reference as WireRef, VehicleId};
 use shoal_scenario::spec::{Axis, ControllerKind};
 use shoal_scenario::{Scenario, runner};
@@ -94,7 +94,10 @@ impl AgentFile {
         let mut f: AgentFile =
             toml::from_str(&text).map_err(|e| format!("agent file `{}`: {e}", path.display()))?;
         let bad = |field: &str, problem: String| {
-            format!("agent file `{}`: field `{field}`: {problem}", path.display())
+            format!(
+                "agent file `{}`: field `{field}`: {problem}",
+                path.display()
+            )
         };
         FleetId::new(f.fleet.clone()).map_err(|e| bad("fleet", e.to_string()))?;
         for (field, v) in [
@@ -105,8 +108,12 @@ impl AgentFile {
                 return Err(bad(field, format!("must be a finite number >= 0, got {v}")));
             }
         }
-        f.failsafe.validate().map_err(|e| bad("failsafe", e.to_string()))?;
-        f.mission.validate().map_err(|e| bad("mission", e.to_string()))?;
+        f.failsafe
+            .validate()
+            .map_err(|e| bad("failsafe", e.to_string()))?;
+        f.mission
+            .validate()
+            .map_err(|e| bad("mission", e.to_string()))?;
         if f.scenario.is_relative() {
             f.scenario = path.parent().unwrap_or(Path::new(".")).join(&f.scenario);
         }
@@ -130,8 +137,9 @@ pub fn lanes(scenario: &Scenario) -> Result<Vec<Lane>, String> {
     for &controller in &scenario.spec.controllers {
         for vehicle in 0..scenario.spec.vehicles.len() {
             let id = scenario.vehicle_id(vehicle, controller);
-            let id = VehicleId::new(id.clone())
-                .map_err(|e| format!("scenario vehicle `{id}` cannot be a Zenoh vehicle id: {e}"))?;
+            let id = VehicleId::new(id.clone()).map_err(|e| {
+                format!("scenario vehicle `{id}` cannot be a Zenoh vehicle id: {e}")
+            })?;
             out.push(Lane {
                 id,
                 vehicle,
@@ -247,10 +255,12 @@ pub fn wire_path(scenario: &Scenario, lane: &Lane) -> Result<PathAxes, String> {
 
 /// The failsafe of an agent inside `shoal run`: only what the direct transport has too. The
 /// direct runner models no shore link, sensor watchdog or depth limit, so those monitors are
-/// off (timeouts and limits out of reach); a controller fault still stops the vehicle, as it
+/// off (timeouts and limits out of reach; the in-process shore's heartbeats follow the wall
+/// clock, which a lockstep tank outruns); a controller fault still stops the vehicle, as it
 /// does there.
 pub fn run_failsafe() -> FailsafeConfig {
     FailsafeConfig {
+        link_timeout_s: 1e9,
         sensor_timeout_s: 1e9,
         max_depth_m: 1e9,
         geofence: None,
@@ -310,7 +320,10 @@ pub fn run(args: &AgentArgs) -> CommandResult {
                 "vehicle `{}` is not in scenario `{}` (its vehicles: {})",
                 args.vehicle,
                 file.scenario.display(),
-                all.iter().map(|l| l.id.as_str()).collect::<Vec<_>>().join(", ")
+                all.iter()
+                    .map(|l| l.id.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )
         })?
         .clone();

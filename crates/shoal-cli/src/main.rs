@@ -8,8 +8,11 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod agent;
 mod gains;
 mod run;
+mod shore;
+mod tank;
 
 /// What a subcommand returns: the exit code on success (a subcommand may succeed in running
 /// yet report a negative outcome, e.g. an infeasible LMI), or an error to print.
@@ -35,12 +38,24 @@ enum Command {
     /// Run a scenario file in-process (direct lockstep transport): metrics table, `--json`
     /// summary, or CSV, plots and report with `--out DIR`
     Run(run::RunArgs),
+    /// The vehicle process: control loop, failsafes, path assignment, state and telemetry over
+    /// Zenoh (lockstep on the tank's samples or real time on its own timer)
+    Agent(agent::AgentArgs),
+    /// The tank world as the lockstep time master over Zenoh: sensor samples out, thrust
+    /// commands in, missed deadlines counted
+    Tank(tank::TankArgs),
+    /// The shore station: discovers the vehicles, deconflicts and assigns a mission's paths,
+    /// watches the fleet and raises alerts, and records every message to an MCAP file
+    Shore(shore::ShoreArgs),
 }
 
 fn dispatch(command: &Command) -> CommandResult {
     match command {
         Command::Gains(args) => gains::run(args),
         Command::Run(args) => run::run(args),
+        Command::Agent(args) => agent::run(args),
+        Command::Tank(args) => tank::run(args),
+        Command::Shore(args) => shore::run(args),
     }
 }
 

@@ -34,6 +34,18 @@ pub struct RunArgs {
     /// Override the scenario's seed (sensor noise)
     #[arg(long, value_name = "N")]
     pub seed: Option<u64>,
+    /// How samples and commands travel: `direct` (in-process calls, the fast default) or
+    /// `zenoh` (the tank and every agent in this process, each with its own Zenoh session on
+    /// 127.0.0.1; metrics bit-identical to direct)
+    #[arg(long, value_enum, default_value_t = TransportArg::Direct)]
+    pub transport: TransportArg,
+}
+
+/// `--transport`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TransportArg {
+    Direct,
+    Zenoh,
 }
 
 pub fn run(args: &RunArgs) -> CommandResult {
@@ -54,13 +66,79 @@ pub fn run(args: &RunArgs) -> CommandResult {
         ProgressBar::hidden()
     };
     let start = Instant::now();
-    run.run_to_end(|tick, _| {
-        if tick % 16 == 0 {
-            bar.set_position(tick);
+    let transport = match args.transport {
+        TransportArg::Direct => {
+            run.run_to_end(|tick, _| {
+                if tick % 16 == 0 {
+                    bar.set_position(tick);
+                }
+            })?;
+            Transport::Direct
         }
-    })?;
+        TransportArg::Zenoh => {
+            // The tank, the agents (and, once it exists, the shore) over Zenoh: see tank.rs.
+            let rt = tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(2)
+                .enable_all()
+                .build()?;
+            // The shore's MCAP file: kept in --out DIR, else a scratch file removed afterwards.
+            let record = match &args.out {
+                Some(dir) => {
+                    std::fs::create_dir_all(dir)
+                        .map_err(|e| format!("creating `{}`: {e}", dir.display()))?;
+                    dir.join("shore.mcap")
+                }
+                None => std::env::temp_dir().join(format!("shoal-run-{}.mcap", std::process::id())),
+            };
+            let zrun = rt.block_on(crate::tank::run_in_process(
+                &scenario,
+                run,
+                &record,
+                |tick| {
+                    if tick % 16 == 0 {
+                        bar.set_position(tick);
+                    }
+                },
+            ));
+            if args.out.is_none() {
+                let _ = std::fs::remove_file(&record);
+            }
+            let zrun = zrun?;
+            let st = &zrun.stats;
+            eprintln!(
+                "lockstep over zenoh: {} vehicles, {} ticks in {:.3} s ({:.0} ticks/s; {:.2} s with startup and shutdown); sample -> command latency p50 {} us, p99 {} us; {} missed deadlines",
+                zrun.agents.len(),
+                st.ticks,
+                zrun.loop_s,
+                st.ticks as f64 / zrun.loop_s.max(1e-9),
+                zrun.total_s,
+                st.latency_quantile_us(0.5).unwrap_or(0),
+                st.latency_quantile_us(0.99).unwrap_or(0),
+                st.missed_deadlines
+            );
+            let acked = zrun
+                .shore
+                .last
+                .vehicles
+                .iter()
+                .filter(|v| v.start_epoch_s.is_some())
+                .count();
+            eprintln!(
+                "shore: {acked} of {} path(s) acknowledged, {} warning(s) or alarm(s), {} message(s) recorded{}",
+                zrun.shore.last.vehicles.len(),
+                zrun.shore_alerts,
+                zrun.shore.recorded,
+                match &args.out {
+                    Some(_) => format!(" to {}", record.display()),
+                    None => String::new(),
+                }
+            );
+            run = zrun.run;
+            Transport::Zenoh
+        }
+    };
     bar.finish_and_clear();
-    let summary = run.summary(Transport::Direct, start.elapsed().as_secs_f64());
+    let summary = run.summary(transport, start.elapsed().as_secs_f64());
     if let Some(dir) = &args.out {
         // As a person would type it: `shoal run …`, whatever the binary's path.
         let command = std::iter::once("shoal".to_string())
@@ -85,7 +163,7 @@ pub fn run(args: &RunArgs) -> CommandResult {
     })
 }
 
-fn print_table(s: &RunSummary) {
+pub(crate) fn print_table(s: &RunSummary) {
     println!(
         "{}: {:.2} s simulated in {} ticks, {:.2} s wall ({:.0}× real time), seed {}",
         s.scenario, s.sim_time_s, s.ticks, s.wall_time_s, s.realtime_factor, s.seed

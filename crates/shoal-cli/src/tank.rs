@@ -6,9 +6,11 @@
 //! over Zenoh ([`ScenarioWorld`]). At every tick the tank publishes each lane's sensor sample,
 //! waits for every lane's thrust command (or the deadline), and steps.
 //!
-//! Paths: until a shore assigns them, the tank hands each agent its scenario path itself,
-//! by the same `path` query a shore sends ([`assign_scenario_paths`]: the seam where
-//! `shoal shore` plugs in), with start epoch 0 and the scenario's duration.
+//! Paths: `shoal tank` hands each agent its scenario path itself, by the same `path` query a
+//! shore sends ([`assign_scenario_paths`], start epoch 0, the scenario's duration), unless
+//! `--no-assign-paths` leaves it to `shoal shore`. In `shoal run --transport zenoh` a real
+//! shore station (`shoal_shore::node`) assigns them, from the mission the scenario implies
+//! ([`scenario_mission`]), and records everything to an MCAP file.
 //!
 //! Wire conversions, in one place:
 //! - tank sample → [`shoal_msgs::SensorSample`]: roll/pitch split; the velocity sensor's
@@ -17,7 +19,7 @@
 //!   uses the gyro only while no velocity has been read, so the two transports agree).
 //! - thrust command + control report → the runner's [`Actuation`].
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -29,9 +31,15 @@ use shoal_msgs::{
     Ack, FleetId, Freshness, Key, MissionId, NodeId, PathAssignment, Sequencer, VehicleId,
     VehicleTopic, decode, encode,
 };
+use shoal_scenario::Scenario;
 use shoal_scenario::runner::{Actuation, Run};
 use shoal_scenario::summary::Transport;
-use shoal_scenario::Scenario;
+use shoal_shore::deconflict::Strategy;
+use shoal_shore::mission::{
+    AssignmentSpec, DeconflictionSpec, DiscoverySpec, MissionSpec, MonitorSpec, VehicleSpec,
+};
+use shoal_shore::node::{NodeOptions, NodeRun};
+use shoal_shore::{Level, Mission, Report, What};
 use shoal_tank::Actuator;
 use zenoh::Session;
 
@@ -101,7 +109,12 @@ impl ScenarioWorld {
         let wire = match r.command.actuation {
             shoal_msgs::Actuation::ThrustN(f) => {
                 if self.thrusters[i] != Some(f.len()) {
-                    tracing::warn!("tank: {}: {} thrusts for {:?} thrusters", self.ids[i], f.len(), self.thrusters[i]);
+                    tracing::warn!(
+                        "tank: {}: {} thrusts for {:?} thrusters",
+                        self.ids[i],
+                        f.len(),
+                        self.thrusters[i]
+                    );
                     return None;
                 }
                 (f, None)
@@ -209,8 +222,8 @@ impl World for ScenarioWorld {
 }
 
 /// Assigns each lane its scenario path by the `path` query, as a shore would (sender
-/// `shore`, start epoch 0, the scenario's duration), and requires every ack. The seam for
-/// `shoal shore`: an in-process shore would send these instead.
+/// `shore`, start epoch 0, the scenario's duration), and requires every ack: `shoal tank`
+/// without a shore.
 pub async fn assign_scenario_paths(
     session: &Session,
     fleet: &FleetId,
@@ -265,22 +278,19 @@ pub async fn query_ack(
             .timeout(left.min(Duration::from_secs(2)))
             .await
             .map_err(|e| format!("querying `{key}`: {e}"))?;
-        while let Ok(reply) = replies.recv_async().await {
-            match reply.result() {
-                Ok(sample) => {
-                    let bytes = sample.payload().to_bytes();
-                    return decode::<Ack>(&bytes)
-                        .map(|env| env.body)
-                        .map_err(|e| format!("reply on `{key}`: {e}"));
-                }
-                Err(e) => {
-                    return Err(format!(
-                        "error reply on `{key}`: {}",
-                        String::from_utf8_lossy(&e.payload().to_bytes())
-                    ));
-                }
-            }
-        }
+        // No reply before the timeout: the queryable is not known yet; ask again.
+        let Ok(reply) = replies.recv_async().await else {
+            continue;
+        };
+        return match reply.result() {
+            Ok(sample) => decode::<Ack>(&sample.payload().to_bytes())
+                .map(|env| env.body)
+                .map_err(|e| format!("reply on `{key}`: {e}")),
+            Err(e) => Err(format!(
+                "error reply on `{key}`: {}",
+                String::from_utf8_lossy(&e.payload().to_bytes())
+            )),
+        };
     }
 }
 
@@ -289,6 +299,10 @@ pub struct ZenohRun {
     pub run: Run,
     pub stats: TankStats,
     pub agents: Vec<NodeReport>,
+    /// What the in-process shore saw and recorded.
+    pub shore: NodeRun,
+    /// Its warnings and alarms.
+    pub shore_alerts: usize,
     /// Wall time of the lockstep loop alone (after startup), s.
     pub loop_s: f64,
     /// Wall time of everything (sessions, startup, loop, shutdown), s.
@@ -301,6 +315,7 @@ pub struct ZenohRun {
 pub async fn run_in_process(
     scenario: &Scenario,
     run: Run,
+    shore_record: &Path,
     progress: impl FnMut(u64),
 ) -> Result<ZenohRun, Box<dyn std::error::Error>> {
     let t0 = Instant::now();
@@ -312,7 +327,12 @@ pub async fn run_in_process(
     let mut nodes = Vec::new();
     for lane in &lanes {
         let s = session::open(session::loopback_client(port)?, OPEN_TIMEOUT).await?;
-        let agent = Agent::new(stack_for(scenario, lane)?, run_failsafe(), run_mission(), 0.0)?;
+        let agent = Agent::new(
+            stack_for(scenario, lane)?,
+            run_failsafe(),
+            run_mission(),
+            0.0,
+        )?;
         let hal = TankLink::declare(&s, &fleet, &lane.id, Duration::from_secs(30)).await?;
         let config = NodeConfig {
             fleet: fleet.clone(),
@@ -331,11 +351,57 @@ pub async fn run_in_process(
         sessions.push(s);
     }
     let mut world = ScenarioWorld::new(scenario, run, &lanes);
-    let mut server = TankServer::declare(&tank_session, &fleet, &world.ids, TankOptions::lockstep()).await?;
+    let mut server =
+        TankServer::declare(&tank_session, &fleet, &world.ids, TankOptions::lockstep()).await?;
     server.wait_for_agents().await?;
-    // The shore's seam: a shore session would assign the paths here.
-    let shore = session::open(session::loopback_client(port)?, OPEN_TIMEOUT).await?;
-    assign_scenario_paths(&shore, &fleet, scenario, &lanes, Duration::from_secs(30)).await?;
+
+    // The shore: discovers the agents and assigns each its scenario path, starting at t = 0;
+    // the tank's first tick waits for every acknowledgement.
+    let shore_session = session::open(session::loopback_client(port)?, OPEN_TIMEOUT).await?;
+    let (report_tx, mut reports) = tokio::sync::mpsc::unbounded_channel::<Report>();
+    let shore = {
+        let mission = scenario_mission(scenario, &lanes, &fleet)?;
+        let mut options = NodeOptions::new(shore_record.to_path_buf());
+        options.initial_fleet_t_s = Some(0.0);
+        let session = shore_session.clone();
+        let mut stop = stop_rx.clone();
+        tokio::spawn(async move {
+            shoal_shore::node::run(
+                &session,
+                mission,
+                options,
+                move |r| {
+                    let _ = report_tx.send(r.clone());
+                },
+                async move {
+                    let _ = stop.wait_for(|s| *s).await;
+                },
+            )
+            .await
+        })
+    };
+    let mut acked = std::collections::BTreeSet::new();
+    let acks = async {
+        while acked.len() < lanes.len() {
+            let Some(r) = reports.recv().await else {
+                return Err("the shore stopped before every path was acknowledged".to_string());
+            };
+            match (&r.what, &r.vehicle) {
+                (What::Acked { .. }, Some(v)) => {
+                    acked.insert(v.clone());
+                }
+                (What::Nacked { .. } | What::MissionRejected | What::Unacknowledged { .. }, _) => {
+                    return Err(format!("shore: {}", r.detail));
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    };
+    tokio::time::timeout(Duration::from_secs(30), acks)
+        .await
+        .map_err(|_| "the shore's path assignments were not all acknowledged within 30 s")??;
+
     let t_loop = Instant::now();
     let stats = server.run(&mut world, progress).await?;
     let loop_s = t_loop.elapsed().as_secs_f64();
@@ -349,17 +415,74 @@ pub async fn run_in_process(
             Err(_) => return Err("an agent did not stop within 10 s".into()),
         }
     }
+    let shore = match tokio::time::timeout(Duration::from_secs(10), shore).await {
+        Ok(Ok(Ok(run))) => run,
+        Ok(Ok(Err(e))) => return Err(e.into()),
+        Ok(Err(e)) => return Err(format!("the shore task failed: {e}").into()),
+        Err(_) => return Err("the shore did not stop within 10 s".into()),
+    };
+    let alerts = std::iter::from_fn(|| reports.try_recv().ok())
+        .filter(|r| r.level != Level::Info)
+        .count();
     drop(server);
-    for s in sessions.into_iter().chain([shore, tank_session]) {
+    for s in sessions.into_iter().chain([shore_session, tank_session]) {
         session::close(s, CLOSE_TIMEOUT).await;
     }
     Ok(ZenohRun {
         run: world.run,
         stats,
         agents,
+        shore,
+        shore_alerts: alerts,
         loop_s,
         total_s: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// The mission a scenario implies: each lane its scenario path from t = 0 for the scenario's
+/// duration, no deconfliction (every lane has its own copy of the tank), no lost-vehicle
+/// timeout on `state` silence (a lockstep tank outruns the shore's wall-clock timer; a lost
+/// liveliness token still counts).
+pub fn scenario_mission(
+    scenario: &Scenario,
+    lanes: &[Lane],
+    fleet: &FleetId,
+) -> Result<Mission, String> {
+    let vehicles = lanes
+        .iter()
+        .map(|lane| {
+            Ok(VehicleSpec {
+                id: lane.id.to_string(),
+                station_ne_m: None,
+                duration_s: None,
+                path: wire_path(scenario, lane)?,
+            })
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    let spec = MissionSpec {
+        mission: MissionId::new(scenario.spec.name.clone())
+            .map_or_else(|_| "scenario".to_owned(), |m| m.to_string()),
+        fleet: fleet.to_string(),
+        description: format!("the paths of scenario `{}`", scenario.spec.name),
+        duration_s: scenario.spec.duration_s,
+        start_lead_s: 0.0,
+        discovery: DiscoverySpec::default(),
+        assignment: AssignmentSpec {
+            min_lead_s: 0.0,
+            ..AssignmentSpec::default()
+        },
+        monitor: MonitorSpec {
+            lost_after_s: 1e9,
+            ..MonitorSpec::default()
+        },
+        deconfliction: DeconflictionSpec {
+            strategy: Strategy::Off,
+            ..DeconflictionSpec::default()
+        },
+        vehicles,
+    };
+    Mission::from_spec(spec, &scenario.file)
+        .map_err(|p| format!("the scenario's mission: {}: {}", p.field, p.message))
 }
 
 pub fn run(args: &TankArgs) -> CommandResult {

@@ -48,7 +48,6 @@ fn summary(out: &Output, what: &str) -> Value {
 }
 
 #[test]
-#[ignore = "not yet run to completion: the session that wrote it ran out of time; run with --ignored"]
 fn every_paper_scenario_is_bit_identical_over_zenoh() {
     let dir = root().join("scenarios/paper");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
@@ -77,7 +76,10 @@ fn every_paper_scenario_is_bit_identical_over_zenoh() {
         assert_eq!(zenoh["missed_deadlines"], 0, "{f}");
         assert!(zenoh["ticks"].as_u64().unwrap() > 0);
         let (a, b) = (comparable(direct), comparable(zenoh));
-        assert!(a == b, "{f}: the transports disagree\ndirect: {a}\nzenoh:  {b}");
+        assert!(
+            a == b,
+            "{f}: the transports disagree\ndirect: {a}\nzenoh:  {b}"
+        );
     }
 }
 
@@ -108,7 +110,6 @@ fn write(path: &Path, text: &str) {
 }
 
 #[test]
-#[ignore = "not yet run to completion: the session that wrote it ran out of time; run with --ignored"]
 fn tank_and_agent_processes_match_the_direct_run() {
     let tmp = std::env::temp_dir().join(format!("shoal-procs-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).unwrap();
@@ -116,7 +117,10 @@ fn tank_and_agent_processes_match_the_direct_run() {
     let base = std::fs::read_to_string(root().join("scenarios/paper/yaw-sine.toml")).unwrap();
     let scenario = base
         .replace("duration_s = 90.0", "duration_s = 12.0")
-        .replace("controllers = [\"gsta\", \"bbsc\", \"pid\"]", "controllers = [\"gsta\", \"bbsc\"]")
+        .replace(
+            "controllers = [\"gsta\", \"bbsc\", \"pid\"]",
+            "controllers = [\"gsta\", \"bbsc\"]",
+        )
         .replace("start_s = 30.0", "start_s = 5.0")
         .replace("end_s = 31.0", "end_s = 6.0");
     assert_ne!(scenario, base);
@@ -135,7 +139,8 @@ fn tank_and_agent_processes_match_the_direct_run() {
     write(
         &client,
         &format!(
-            r#"{{ mode: "client", connect: {{ endpoints: ["tcp/127.0.0.1:{port}"] }},
+            // The agents start with the tank, whose session is the router: they wait for it.
+            r#"{{ mode: "client", connect: {{ endpoints: ["tcp/127.0.0.1:{port}"], timeout_ms: 60000 }},
                  scouting: {{ multicast: {{ enabled: false }} }} }}"#
         ),
     );
@@ -148,8 +153,20 @@ fn tank_and_agent_processes_match_the_direct_run() {
     );
     let bin = env!("CARGO_BIN_EXE_shoal");
     let tank = Command::new(bin)
-        .args(["tank", "--scenario", scen.to_str().unwrap(), "--fleet", "procs", "--json"])
-        .args(["--zenoh-config", router.to_str().unwrap(), "--startup-timeout-s", "60"])
+        .args([
+            "tank",
+            "--scenario",
+            scen.to_str().unwrap(),
+            "--fleet",
+            "procs",
+            "--json",
+        ])
+        .args([
+            "--zenoh-config",
+            router.to_str().unwrap(),
+            "--startup-timeout-s",
+            "60",
+        ])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -158,7 +175,13 @@ fn tank_and_agent_processes_match_the_direct_run() {
     for id in ["lirmia-gsta", "lirmia-bbsc"] {
         procs.0.push(
             Command::new(bin)
-                .args(["agent", "--vehicle", id, "--config", agent_file.to_str().unwrap()])
+                .args([
+                    "agent",
+                    "--vehicle",
+                    id,
+                    "--config",
+                    agent_file.to_str().unwrap(),
+                ])
                 .args(["--zenoh-config", client.to_str().unwrap()])
                 .stdout(Stdio::null())
                 .stderr(Stdio::null())
@@ -171,15 +194,20 @@ fn tank_and_agent_processes_match_the_direct_run() {
     assert!(start.elapsed() < Duration::from_secs(120));
     let over_processes = summary(&out, "shoal tank");
     drop(procs);
-    let direct = summary(&shoal(&["run", scen.to_str().unwrap(), "--json"]), "shoal run");
+    let direct = summary(
+        &shoal(&["run", scen.to_str().unwrap(), "--json"]),
+        "shoal run",
+    );
     assert_eq!(over_processes["missed_deadlines"], 0);
     let (a, b) = (comparable(direct), comparable(over_processes));
-    assert!(a == b, "processes disagree with direct\ndirect: {a}\nprocs:  {b}");
+    assert!(
+        a == b,
+        "processes disagree with direct\ndirect: {a}\nprocs:  {b}"
+    );
     let _ = std::fs::remove_dir_all(&tmp);
 }
 
 #[test]
-#[ignore = "not yet run to completion: the session that wrote it ran out of time; run with --ignored"]
 fn an_agent_file_with_a_typo_names_the_file_line_and_field() {
     let tmp = std::env::temp_dir().join(format!("shoal-agentfile-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).unwrap();

@@ -15,7 +15,8 @@
 //!
 //! Strategies: `reject` refuses a mission with any conflict; `time-shift` delays vehicles, in
 //! mission order, by the smallest multiple of `shift_step_s` (up to `max_shift_s`) that clears
-//! every vehicle before it, and refuses the mission if none does.
+//! every vehicle before it, and refuses the mission if none does; `off` checks nothing (the
+//! vehicles cannot meet: each lane of a scenario run has its own copy of the tank).
 
 use serde::{Deserialize, Serialize};
 use shoal_control::ReferenceSet;
@@ -29,6 +30,8 @@ pub enum Strategy {
     Reject,
     /// Delay later vehicles' starts.
     TimeShift,
+    /// No check: the vehicles cannot meet (separate tanks, as the lanes of `shoal run`).
+    Off,
 }
 
 /// The settings (the mission's `[deconfliction]` table, validated).
@@ -161,6 +164,9 @@ fn check_pair(a: &Track, sa: f64, b: &Track, sb: f64, s: &Settings) -> Option<Co
 
 /// The start delay of every track (in order), or the conflict that refuses the mission.
 pub fn deconflict(tracks: &[Track], s: &Settings) -> Result<Vec<f64>, Conflict> {
+    if s.strategy == Strategy::Off {
+        return Ok(vec![0.0; tracks.len()]);
+    }
     let mut shifts: Vec<f64> = Vec::with_capacity(tracks.len());
     for (i, track) in tracks.iter().enumerate() {
         let first_conflict = |shift: f64, shifts: &[f64]| {
@@ -287,6 +293,17 @@ mod tests {
         assert!(
             text.contains("`north` and `east`") && text.contains("t = 5.0 s"),
             "{text}"
+        );
+    }
+
+    #[test]
+    fn off_lets_crossing_paths_through_unshifted() {
+        let (a, b) = (id("north"), id("east"));
+        let (ra, rb) = crossing();
+        let tracks = [track(&a, &ra, 1.0), track(&b, &rb, 1.0)];
+        assert_eq!(
+            deconflict(&tracks, &settings(Strategy::Off)).unwrap(),
+            [0.0, 0.0]
         );
     }
 

@@ -9,7 +9,7 @@
 //!
 //! [deconfliction]
 //! safety_distance_m = 1.0
-//! strategy = "time-shift"       # or "reject"
+//! strategy = "time-shift"       # or "reject", or "off" (vehicles that cannot meet)
 //!
 //! [monitor]
 //! max_error = { z = 0.5, yaw = 0.35 }   # alert thresholds, m and rad
@@ -53,7 +53,9 @@ pub struct MissionSpec {
     /// How long each vehicle's path runs, s.
     pub duration_s: f64,
     /// The common start epoch is the fleet time of the assignment plus this, s: time for every
-    /// vehicle to acknowledge before the paths start.
+    /// vehicle to acknowledge before the paths start. 0 (with `assignment.min_lead_s = 0`)
+    /// starts the paths at the fleet time of the assignment: only for a fleet clock that waits
+    /// for the acknowledgements, as a lockstep tank's before its first tick (`shoal run`).
     #[serde(default = "defaults::start_lead_s")]
     pub start_lead_s: f64,
     #[serde(default)]
@@ -291,7 +293,7 @@ impl Mission {
         let fleet =
             FleetId::new(spec.fleet.clone()).map_err(|e| Problem::new("fleet", e.to_string()))?;
         duration("duration_s", spec.duration_s)?;
-        positive("start_lead_s", spec.start_lead_s)?;
+        non_negative("start_lead_s", spec.start_lead_s)?;
 
         let d = &spec.discovery;
         positive("discovery.timeout_s", d.timeout_s)?;
@@ -316,11 +318,13 @@ impl Mission {
                 "must be at least 1",
             ));
         }
-        if a.min_lead_s >= spec.start_lead_s {
+        // A re-timed assignment must pass the test itself (both 0: every path starts now).
+        let start_now = a.min_lead_s == 0.0 && spec.start_lead_s == 0.0;
+        if a.min_lead_s >= spec.start_lead_s && !start_now {
             return Err(Problem::new(
                 "assignment.min_lead_s",
                 format!(
-                    "must be below start_lead_s ({} s), got {} s",
+                    "must be below start_lead_s ({} s), or both 0, got {} s",
                     spec.start_lead_s, a.min_lead_s
                 ),
             ));

@@ -56,6 +56,10 @@ pub struct NodeOptions {
     pub tick: Duration,
     /// Wall-clock period of MCAP flushes (a file cut short is readable up to the last one).
     pub flush: Duration,
+    /// Fleet time before the first clock message ([`ClockSource::Tank`] only). `None`: events
+    /// wait for the clock. `Some(0.0)`: a lockstep tank that does not tick before every path is
+    /// acknowledged (`shoal run --transport zenoh`), so the shore must plan at t = 0.
+    pub initial_fleet_t_s: Option<f64>,
 }
 
 impl NodeOptions {
@@ -65,6 +69,7 @@ impl NodeOptions {
             record,
             tick: Duration::from_millis(20),
             flush: Duration::from_secs(1),
+            initial_fleet_t_s: None,
         }
     }
 }
@@ -184,7 +189,7 @@ pub async fn run(
         .map_err(|e| link(&format!("declaring the liveliness token `{token_key}`"), e))?;
 
     let mut fleet_t: Option<f64> = match options.clock {
-        ClockSource::Tank => None,
+        ClockSource::Tank => options.initial_fleet_t_s,
         ClockSource::Wall => Some(wall_s()),
     };
     // Events that came before the first clock message (tank time only).

@@ -1,0 +1,246 @@
+//! `shoal shore --mission FILE [--zenoh-config FILE] [--record FILE] [--clock tank|wall]
+//! [--json]`: the shore station of one fleet running one mission (`shoal_shore`).
+//!
+//! It validates the mission file (errors name the file, line and field), opens a Zenoh
+//! session, discovers the vehicles by their liveliness tokens, deconflicts and assigns the
+//! paths with a common start epoch, watches the fleet, and records every message it receives
+//! to an MCAP file. Every report is one line on stdout — a sentence, or with `--json` one JSON
+//! object per line (`{"t_s":…,"level":…,"vehicle":…,"event":…,"detail":…}`), the last line
+//! being `{"event":"summary",…}`. Exit code 0 when every vehicle completed its path, 3 when
+//! the mission ended (or was stopped) otherwise, 1 on an error.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Args, ValueEnum};
+use serde::Serialize;
+use shoal_link::session::{self, CLOSE_TIMEOUT, OPEN_TIMEOUT};
+use shoal_shore::deconflict::{Settings, Track, deconflict};
+use shoal_shore::node::{self, ClockSource, NodeOptions};
+use shoal_shore::{Level, Mission, Report, Summary};
+
+use crate::CommandResult;
+
+#[derive(Debug, Args)]
+pub struct ShoreArgs {
+    /// The mission file (TOML), e.g. scenarios/missions/two-lirmia.toml
+    #[arg(long, value_name = "FILE")]
+    pub mission: PathBuf,
+    /// A Zenoh configuration (JSON5, e.g. deploy/zenoh/shore-client.json5); default: a client
+    /// of the router at tcp/127.0.0.1:7447
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+    /// The MCAP file every received message is written to [default: shore-<mission>.mcap]
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
+    /// Fleet time: the tank's clock messages (simulation), or Unix time (a real deployment)
+    #[arg(long, value_enum, default_value_t = ClockArg::Tank)]
+    pub clock: ClockArg,
+    /// One JSON object per line on stdout instead of sentences
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ClockArg {
+    Tank,
+    Wall,
+}
+
+#[derive(Serialize)]
+struct SummaryLine<'a> {
+    event: &'static str,
+    #[serde(flatten)]
+    summary: &'a Summary,
+    /// The mission ended by itself (false: stopped by a signal first).
+    ended: bool,
+    record: &'a Path,
+    received: u64,
+    recorded: u64,
+    queries: u64,
+}
+
+fn print_report(r: &Report, json: bool) {
+    let mut out = std::io::stdout().lock();
+    let _ = if json {
+        match serde_json::to_string(r) {
+            Ok(line) => writeln!(out, "{line}"),
+            Err(_) => Ok(()),
+        }
+    } else {
+        let level = match r.level {
+            Level::Info => "info ",
+            Level::Warn => "WARN ",
+            Level::Alarm => "ALARM",
+        };
+        let who = r
+            .vehicle
+            .as_ref()
+            .map_or("fleet".to_owned(), |v| v.to_string());
+        let what = serde_json::to_value(&r.what)
+            .ok()
+            .and_then(|v| v.get("event").and_then(|e| e.as_str()).map(str::to_owned))
+            .unwrap_or_default();
+        writeln!(
+            out,
+            "[t = {:9.2} s] {level} {who:<12} {what}: {}",
+            r.t_s, r.detail
+        )
+    };
+    let _ = out.flush();
+}
+
+fn print_summary(line: &SummaryLine, json: bool) {
+    let mut out = std::io::stdout().lock();
+    if json {
+        if let Ok(s) = serde_json::to_string(line) {
+            let _ = writeln!(out, "{s}");
+        }
+    } else {
+        let s = line.summary;
+        let _ = writeln!(
+            out,
+            "\nmission `{}` {} at t = {:.2} s{}",
+            s.mission,
+            if s.success {
+                "completed"
+            } else {
+                "ended without every vehicle completing"
+            },
+            s.t_s,
+            if line.ended { "" } else { " (stopped)" }
+        );
+        let _ = writeln!(
+            out,
+            "{:<14} {:<15} {:>9} {:>8} {:>5} {:>7}  tracking error (RMS / max)",
+            "vehicle", "outcome", "start s", "attempts", "lost", "states"
+        );
+        for v in &s.vehicles {
+            let errors: Vec<String> = v
+                .errors
+                .iter()
+                .map(|e| format!("{} {:.3}/{:.3} {}", e.axis, e.rms, e.max_abs, e.axis.unit()))
+                .collect();
+            let outcome = serde_json::to_value(v.outcome)
+                .ok()
+                .and_then(|o| o.as_str().map(str::to_owned))
+                .unwrap_or_default();
+            let _ = writeln!(
+                out,
+                "{:<14} {:<15} {:>9} {:>8} {:>5} {:>7}  {}",
+                v.vehicle.as_str(),
+                outcome,
+                v.start_epoch_s
+                    .map_or("-".to_owned(), |t| format!("{t:.2}")),
+                v.attempts,
+                v.times_lost,
+                v.state_messages,
+                errors.join(", ")
+            );
+        }
+        let _ = writeln!(
+            out,
+            "recorded {} messages to {}",
+            line.recorded,
+            line.record.display()
+        );
+    }
+    let _ = out.flush();
+}
+
+pub fn run(args: &ShoreArgs) -> CommandResult {
+    let mission = Mission::load(&args.mission)?;
+    let record = args
+        .record
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("shore-{}.mcap", mission.id)));
+    let config = match &args.zenoh_config {
+        Some(f) => session::load_config(f)?,
+        None => session::default_client()?,
+    };
+    // Deconfliction of the whole fleet, as a preview: the decision is taken again for the
+    // vehicles actually present when the mission starts.
+    let tracks: Vec<Track> = mission.vehicles.iter().map(Track::from).collect();
+    match deconflict(&tracks, &Settings::from(&mission.deconfliction)) {
+        Ok(shifts) => {
+            for (v, s) in mission.vehicles.iter().zip(&shifts) {
+                if *s > 0.0 {
+                    eprintln!("shore: deconfliction delays `{}` by {s} s", v.id);
+                }
+            }
+        }
+        Err(c) => eprintln!(
+            "shore: warning: with every vehicle present, the mission would be refused: {c}"
+        ),
+    }
+    eprintln!(
+        "shore: mission `{}` (fleet `{}`, {} vehicle(s)) from {}; recording to {}",
+        mission.id,
+        mission.fleet,
+        mission.vehicles.len(),
+        args.mission.display(),
+        record.display()
+    );
+    let mut options = NodeOptions::new(record.clone());
+    options.clock = match args.clock {
+        ClockArg::Tank => ClockSource::Tank,
+        ClockArg::Wall => ClockSource::Wall,
+    };
+    let json = args.json;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    let run = runtime.block_on(async move {
+        let session = session::open(config, OPEN_TIMEOUT).await?;
+        let result = node::run(
+            &session,
+            mission,
+            options,
+            |r| print_report(r, json),
+            shutdown(),
+        )
+        .await;
+        session::close(session, CLOSE_TIMEOUT).await;
+        Ok::<_, Box<dyn std::error::Error>>(result?)
+    })?;
+    let line = SummaryLine {
+        event: "summary",
+        summary: run.summary.as_ref().unwrap_or(&run.last),
+        ended: run.summary.is_some(),
+        record: &record,
+        received: run.received,
+        recorded: run.recorded,
+        queries: run.queries,
+    };
+    print_summary(&line, json);
+    Ok(if line.ended && line.summary.success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(3)
+    })
+}
+
+/// Ctrl-C or SIGTERM: stop, and still finish the MCAP file.
+async fn shutdown() {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        match signal(SignalKind::terminate()) {
+            Ok(mut term) => {
+                tokio::select! {
+                    _ = tokio::signal::ctrl_c() => {}
+                    _ = term.recv() => {}
+                }
+            }
+            Err(_) => {
+                let _ = tokio::signal::ctrl_c().await;
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+    }
+}

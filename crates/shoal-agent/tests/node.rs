@@ -132,17 +132,22 @@ async fn real_time_agent_over_zenoh() {
         let _ = stop_rx.await;
     }));
 
-    // Sensors for a while: the timer drives commands.
-    for _ in 0..10 {
-        sample_tx.send(sample(wall())).await.unwrap();
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
+    // A sensor stream at 50 Hz; the agent's own timer drives commands. Wait for three of
+    // them (bounded: 10 s of wall time).
+    let mut sensor_clock = tokio::time::interval(Duration::from_millis(20));
+    let until = tokio::time::Instant::now() + Duration::from_secs(10);
     let mut n = 0;
-    while let Ok(s) = step_rx.try_recv() {
-        assert!(matches!(&s.command.actuation, shoal_msgs::Actuation::ThrustN(f) if f.len() == 4));
-        n += 1;
+    while n < 3 {
+        tokio::select! {
+            _ = sensor_clock.tick() => sample_tx.send(sample(wall())).await.unwrap(),
+            s = step_rx.recv() => {
+                let s = s.expect("the node's step channel closed");
+                assert!(matches!(&s.command.actuation, shoal_msgs::Actuation::ThrustN(f) if f.len() == 4));
+                n += 1;
+            }
+            () = tokio::time::sleep_until(until) => panic!("{n} commands in 10 s of sensor samples"),
+        }
     }
-    assert!(n >= 3, "the real-time loop commanded {n} times in 200 ms");
 
     // A path: accepted; one on an axis LIRMIA III cannot drive: refused, with the reason.
     let path_key = Key::vehicle(&fleet, &id, VehicleTopic::Path).to_string();

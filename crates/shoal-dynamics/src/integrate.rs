@@ -1,9 +1,9 @@
 //! Classic fourth-order Runge–Kutta with the input held over the step, as in Fossen's
 //! reference code. This is the reference integrator the tank is validated against.
 
-use nalgebra::Vector6;
+use nalgebra::{Vector3, Vector6};
 
-use crate::kinematics::{GimbalLock, Kinematics};
+use crate::kinematics::{Attitude, GimbalLock};
 use crate::model::{Environment, Vehicle};
 
 /// Position/attitude η (NED, rad) and body velocity ν.
@@ -27,17 +27,22 @@ impl State {
     }
 }
 
-/// (η̇, ν̇) at a state.
+/// (η̇, ν̇) at a state: the same values as `Kinematics::eta_dot` and `Vehicle::acceleration`
+/// (up to round-off), computed for speed: one sin and cos per Euler angle, R(Θ) the only matrix
+/// built, C ν with cross products, D ν_r and T ω elementwise, M⁻¹ precomputed in [`Vehicle`].
+#[inline]
 pub fn derivative(
     vehicle: &Vehicle,
     s: &State,
     tau: &Vector6<f64>,
     env: &Environment,
 ) -> Result<(Vector6<f64>, Vector6<f64>), GimbalLock> {
-    // One Kinematics for both η̇ and ν̇.
-    let kin = Kinematics::new(&s.eta)?;
-    let nu_dot = vehicle.acceleration_with(&kin, &s.eta, &s.nu, tau, env);
-    Ok((kin.eta_dot(&s.nu), nu_dot))
+    let att = Attitude::new(&s.eta)?;
+    let r = att.rotation();
+    let p = r * Vector3::new(s.nu[0], s.nu[1], s.nu[2]);
+    let th = att.euler_rates(&Vector3::new(s.nu[3], s.nu[4], s.nu[5]));
+    let nu_dot = vehicle.acceleration_rotated(&r, &s.nu, tau, env);
+    Ok((Vector6::new(p.x, p.y, p.z, th.x, th.y, th.z), nu_dot))
 }
 
 /// One RK4 step of length `dt_s` with τ and the environment held constant.
@@ -65,6 +70,7 @@ pub fn rk4_step(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kinematics::Kinematics;
     use approx::assert_relative_eq;
     use nalgebra::Vector3;
 
@@ -81,6 +87,57 @@ mod tests {
             s = rk4_step(v, &s, &tau, env, dt).unwrap();
         }
         s
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn derivative_matches_the_matrix_form(
+            eta in proptest::array::uniform6(-1.4f64..1.4),
+            nu in proptest::array::uniform6(-2.0f64..2.0),
+            tau in proptest::array::uniform6(-50.0f64..50.0),
+            current in proptest::array::uniform3(-0.5f64..0.5),
+        ) {
+            // η̇ = J ν and ν̇ = M⁻¹ (τ − C ν − D ν_r − g) with the 6×6 matrices of the definitions.
+            let (eta, nu, tau) = (Vector6::from(eta), Vector6::from(nu), Vector6::from(tau));
+            let env = Environment {
+                current_ned_m_s: Vector3::from(current),
+                ..Environment::default()
+            };
+            for id in ["bluerov2-heavy", "lirmia3"] {
+                let v = Vehicle::builtin(id).unwrap();
+                let kin = Kinematics::new(&eta).unwrap();
+                let nu_r = v.relative_velocity(&kin, &nu, &env);
+                let (c_rb, c_a) = v.coriolis_matrices(&nu, &nu_r);
+                let rhs = tau
+                    - c_rb * nu
+                    - c_a * nu_r
+                    - v.damping_matrix(&nu_r, &env.damping_scale) * nu_r
+                    - v.restoring(&eta, v.effective_buoyancy_n(&env));
+                let nu_dot = v.m_inv * rhs;
+                let (e_dot, n_dot) = derivative(&v, &State { eta, nu }, &tau, &env).unwrap();
+                let e_ref = kin.j * nu;
+                proptest::prop_assert!((e_dot - e_ref).amax() < 1e-13 * (1.0 + kin.j.amax() * nu.amax()));
+                proptest::prop_assert!(
+                    (n_dot - nu_dot).amax() < 1e-12 * (1.0 + nu_dot.amax()),
+                    "{n_dot} vs {nu_dot}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn derivative_refuses_gimbal_lock() {
+        let v = Vehicle::builtin("lirmia3").unwrap();
+        let s = State::at_rest(Vector6::new(
+            0.0,
+            0.0,
+            1.0,
+            0.0,
+            std::f64::consts::FRAC_PI_2,
+            0.0,
+        ));
+        let err = derivative(&v, &s, &Vector6::zeros(), &Environment::default()).unwrap_err();
+        assert_eq!(err, Kinematics::new(&s.eta).unwrap_err());
     }
 
     #[test]

@@ -76,6 +76,19 @@ pub fn m2c(m: &Matrix6<f64>, nu: &Vector6<f64>) -> Matrix6<f64> {
     c
 }
 
+/// m2c(M, ν) ν for a symmetric M, with cross products (see [`Vehicle::coriolis_vector`]).
+#[inline]
+fn m2c_times(m: &Matrix6<f64>, nu: &Vector6<f64>) -> Vector6<f64> {
+    let p = m * nu;
+    let nu1 = Vector3::new(nu[0], nu[1], nu[2]);
+    let nu2 = Vector3::new(nu[3], nu[4], nu[5]);
+    let a = Vector3::new(p[0], p[1], p[2]);
+    let b = Vector3::new(p[3], p[4], p[5]);
+    let f = nu2.cross(&a);
+    let t = nu1.cross(&a) + nu2.cross(&b);
+    Vector6::new(f.x, f.y, f.z, t.x, t.y, t.z)
+}
+
 /// The Fossen model's terms at one state, body frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BodyTerms {
@@ -199,6 +212,25 @@ impl Vehicle {
         (m2c(&self.m_rb, nu), m2c(&self.m_a, nu_r))
     }
 
+    /// C_RB(ν) ν + C_A(ν_r) ν_r without building the matrices: with (a, b) = M ν (M symmetric),
+    /// `m2c`'s C(ν) ν = (−S(a) ν₂, −S(a) ν₁ − S(b) ν₂) = (ν₂ × a, ν₁ × a + ν₂ × b).
+    ///
+    /// M_RB and M_A are used as they are: [`Vehicle::new`] builds them exactly symmetric, for
+    /// which `m2c`'s symmetrisation (M + Mᵀ)/2 is the identity. Equal to
+    /// `c_rb * nu + c_a * nu_r` of [`Vehicle::coriolis_matrices`] up to round-off.
+    #[inline]
+    pub fn coriolis_vector(&self, nu: &Vector6<f64>, nu_r: &Vector6<f64>) -> Vector6<f64> {
+        m2c_times(&self.m_rb, nu) + m2c_times(&self.m_a, nu_r)
+    }
+
+    /// D(ν_r) ν_r with D = [`Vehicle::damping_matrix`], without building the matrix.
+    #[inline]
+    pub fn damping_vector(&self, nu_r: &Vector6<f64>, scale: &Vector6<f64>) -> Vector6<f64> {
+        (self.linear_damping + self.quadratic_damping.component_mul(&nu_r.abs()))
+            .component_mul(scale)
+            .component_mul(nu_r)
+    }
+
     /// D(ν_r) = diag(D_lin) + diag(D_quad)·|ν_r|, each DOF scaled.
     pub fn damping_matrix(&self, nu_r: &Vector6<f64>, scale: &Vector6<f64>) -> Matrix6<f64> {
         let d = (self.linear_damping + self.quadratic_damping.component_mul(&nu_r.abs()))
@@ -248,21 +280,59 @@ impl Vehicle {
         Ok(self.body_terms_with(&Kinematics::new(eta)?, eta, nu, env))
     }
 
-    /// [`Vehicle::body_terms`] with `kin = Kinematics::new(eta)` already at hand.
+    /// [`Vehicle::body_terms`] with `kin = Kinematics::new(eta)` already at hand (only
+    /// `kin.rotation` is read: η's angles enter through it).
     pub fn body_terms_with(
         &self,
         kin: &Kinematics,
-        eta: &Vector6<f64>,
+        _eta: &Vector6<f64>,
         nu: &Vector6<f64>,
         env: &Environment,
     ) -> BodyTerms {
-        let nu_r = self.relative_velocity(kin, nu, env);
-        let (c_rb, c_a) = self.coriolis_matrices(nu, &nu_r);
-        BodyTerms {
-            coriolis: c_rb * nu + c_a * nu_r,
-            damping: self.damping_matrix(&nu_r, &env.damping_scale) * nu_r,
-            restoring: self.restoring(eta, self.effective_buoyancy_n(env)),
+        self.body_terms_rotated(&kin.rotation, nu, env)
+    }
+
+    /// The body terms from R(Θ) alone: ν_r needs Rᵀ v_c, and g(η) needs sin θ, cos θ sin φ and
+    /// cos θ cos φ, which are R's bottom row (−sin θ, cos θ sin φ, cos θ cos φ). No 6×6 matrix
+    /// is built and no trigonometric function called.
+    #[inline]
+    pub(crate) fn body_terms_rotated(
+        &self,
+        rotation: &Matrix3<f64>,
+        nu: &Vector6<f64>,
+        env: &Environment,
+    ) -> BodyTerms {
+        let vc_body = rotation.tr_mul(&env.current_ned_m_s);
+        let mut nu_r = *nu;
+        for i in 0..3 {
+            nu_r[i] -= vc_body[i];
         }
+        BodyTerms {
+            coriolis: self.coriolis_vector(nu, &nu_r),
+            damping: self.damping_vector(&nu_r, &env.damping_scale),
+            restoring: restoring_from_trig(
+                self.weight_n,
+                self.effective_buoyancy_n(env),
+                -rotation[(2, 0)],
+                rotation[(2, 1)],
+                rotation[(2, 2)],
+                &self.r_g_m,
+                &self.r_b_m,
+            ),
+        }
+    }
+
+    /// ν̇ = M⁻¹ (τ + w − C ν − D ν_r − g) from R(Θ) alone (see [`Vehicle::body_terms_rotated`]).
+    #[inline]
+    pub(crate) fn acceleration_rotated(
+        &self,
+        rotation: &Matrix3<f64>,
+        nu: &Vector6<f64>,
+        tau: &Vector6<f64>,
+        env: &Environment,
+    ) -> Vector6<f64> {
+        let t = self.body_terms_rotated(rotation, nu, env);
+        self.m_inv * (tau + env.disturbance_body - t.coriolis - t.damping - t.restoring)
     }
 
     /// ν̇ = M⁻¹ (τ + w − C ν − D ν_r − g).
@@ -276,17 +346,17 @@ impl Vehicle {
         Ok(self.acceleration_with(&Kinematics::new(eta)?, eta, nu, tau, env))
     }
 
-    /// [`Vehicle::acceleration`] with `kin = Kinematics::new(eta)` already at hand.
+    /// [`Vehicle::acceleration`] with `kin = Kinematics::new(eta)` already at hand (only
+    /// `kin.rotation` is read: η's angles enter through it).
     pub fn acceleration_with(
         &self,
         kin: &Kinematics,
-        eta: &Vector6<f64>,
+        _eta: &Vector6<f64>,
         nu: &Vector6<f64>,
         tau: &Vector6<f64>,
         env: &Environment,
     ) -> Vector6<f64> {
-        let t = self.body_terms_with(kin, eta, nu, env);
-        self.m_inv * (tau + env.disturbance_body - t.coriolis - t.damping - t.restoring)
+        self.acceleration_rotated(&kin.rotation, nu, tau, env)
     }
 
     /// Kinetic energy ½ νᵀ M ν (M_A included).
@@ -328,16 +398,30 @@ pub fn restoring_forces(
     r_g: &Vector3<f64>,
     r_b: &Vector3<f64>,
 ) -> Vector6<f64> {
-    let (w, b) = (weight_n, buoyancy_n);
     let (sth, cth) = theta.sin_cos();
     let (sphi, cphi) = phi.sin_cos();
+    restoring_from_trig(weight_n, buoyancy_n, sth, cth * sphi, cth * cphi, r_g, r_b)
+}
+
+/// [`restoring_forces`] from sin θ, cos θ sin φ and cos θ cos φ.
+#[inline]
+fn restoring_from_trig(
+    weight_n: f64,
+    buoyancy_n: f64,
+    sth: f64,
+    cth_sphi: f64,
+    cth_cphi: f64,
+    r_g: &Vector3<f64>,
+    r_b: &Vector3<f64>,
+) -> Vector6<f64> {
+    let (w, b) = (weight_n, buoyancy_n);
     Vector6::new(
         (w - b) * sth,
-        -(w - b) * cth * sphi,
-        -(w - b) * cth * cphi,
-        -(r_g.y * w - r_b.y * b) * cth * cphi + (r_g.z * w - r_b.z * b) * cth * sphi,
-        (r_g.z * w - r_b.z * b) * sth + (r_g.x * w - r_b.x * b) * cth * cphi,
-        -(r_g.x * w - r_b.x * b) * cth * sphi - (r_g.y * w - r_b.y * b) * sth,
+        -(w - b) * cth_sphi,
+        -(w - b) * cth_cphi,
+        -(r_g.y * w - r_b.y * b) * cth_cphi + (r_g.z * w - r_b.z * b) * cth_sphi,
+        (r_g.z * w - r_b.z * b) * sth + (r_g.x * w - r_b.x * b) * cth_cphi,
+        -(r_g.x * w - r_b.x * b) * cth_sphi - (r_g.y * w - r_b.y * b) * sth,
     )
 }
 
@@ -359,6 +443,51 @@ mod tests {
                 let (c_rb, c_a) = v.coriolis_matrices(&nu, &nu);
                 let p = nu.dot(&((c_rb + c_a) * nu));
                 prop_assert!(p.abs() < 1e-9 * (1.0 + nu.norm_squared()), "νᵀCν = {p}");
+            }
+        }
+
+        #[test]
+        fn coriolis_vector_matches_the_m2c_matrices(
+            nu in proptest::array::uniform6(-3.0f64..3.0),
+            nu_r in proptest::array::uniform6(-3.0f64..3.0),
+        ) {
+            let (nu, nu_r) = (Vector6::from(nu), Vector6::from(nu_r));
+            for v in [rov(), Vehicle::builtin("lirmia3").unwrap()] {
+                let (c_rb, c_a) = v.coriolis_matrices(&nu, &nu_r);
+                let matrices = c_rb * nu + c_a * nu_r;
+                let fast = v.coriolis_vector(&nu, &nu_r);
+                let scale = 1.0 + (v.m * nu).norm() * nu.norm() + (v.m_a * nu_r).norm() * nu_r.norm();
+                prop_assert!((fast - matrices).amax() < 1e-14 * scale, "{fast} vs {matrices}");
+            }
+        }
+
+        #[test]
+        fn body_terms_match_the_matrix_form(
+            eta in proptest::array::uniform6(-1.4f64..1.4),
+            nu in proptest::array::uniform6(-2.0f64..2.0),
+            current in proptest::array::uniform3(-0.5f64..0.5),
+            scale in proptest::array::uniform6(0.5f64..2.5),
+            fraction in 0.0f64..1.0,
+        ) {
+            // The matrix-free terms against the definitions: m2c matrices, diagonal D, gvect.
+            let (eta, nu) = (Vector6::from(eta), Vector6::from(nu));
+            let env = Environment {
+                current_ned_m_s: Vector3::from(current),
+                damping_scale: Vector6::from(scale),
+                buoyancy_fraction: fraction,
+                ..Environment::default()
+            };
+            for v in [rov(), Vehicle::builtin("lirmia3").unwrap()] {
+                let kin = Kinematics::new(&eta).unwrap();
+                let nu_r = v.relative_velocity(&kin, &nu, &env);
+                let (c_rb, c_a) = v.coriolis_matrices(&nu, &nu_r);
+                let t = v.body_terms(&eta, &nu, &env).unwrap();
+                let tol = 1e-13 * (1.0 + v.m.norm() * (1.0 + nu.norm_squared()));
+                prop_assert!((t.coriolis - (c_rb * nu + c_a * nu_r)).amax() < tol);
+                let d = v.damping_matrix(&nu_r, &env.damping_scale) * nu_r;
+                prop_assert!((t.damping - d).amax() < 1e-13 * (1.0 + d.amax()));
+                let g = v.restoring(&eta, v.effective_buoyancy_n(&env));
+                prop_assert!((t.restoring - g).amax() < 1e-12 * (1.0 + v.weight_n));
             }
         }
 

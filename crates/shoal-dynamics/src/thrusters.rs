@@ -45,6 +45,15 @@ impl Thruster {
         )
     }
 
+    /// The motor lag's step factor 1 − e^{−dt/T} (1 without lag).
+    pub fn lag_factor(&self, dt_s: f64) -> f64 {
+        if self.time_constant_s > 0.0 {
+            1.0 - (-dt_s / self.time_constant_s).exp()
+        } else {
+            1.0
+        }
+    }
+
     /// Clamps a thrust to [−max_reverse, max_forward]; non-finite input gives 0.
     pub fn saturate(&self, thrust_n: f64) -> f64 {
         if !thrust_n.is_finite() {
@@ -242,14 +251,33 @@ impl ThrusterSet {
     /// First-order motor lag, exact for a held command: f ← f + (1 − e^{−dt/T}) (f_cmd − f).
     pub fn lag(&self, actual: &mut DVector<f64>, commanded: &DVector<f64>, dt_s: f64) {
         for (j, t) in self.thrusters.iter().enumerate() {
-            let cmd = t.saturate(commanded[j]);
-            let a = if t.time_constant_s > 0.0 {
-                1.0 - (-dt_s / t.time_constant_s).exp()
-            } else {
-                1.0
-            };
-            actual[j] += a * (cmd - actual[j]);
+            self.lag_one(j, actual, commanded, t.lag_factor(dt_s));
         }
+    }
+
+    /// [`ThrusterSet::lag`] with each thruster's [`Thruster::lag_factor`] for `dt_s` computed
+    /// once (a fixed-step simulator saves one `exp` per thruster and step); the same result,
+    /// bit for bit.
+    pub fn lag_with_factors(
+        &self,
+        actual: &mut DVector<f64>,
+        commanded: &DVector<f64>,
+        factors: &[f64],
+    ) {
+        for (j, &a) in factors.iter().enumerate().take(self.thrusters.len()) {
+            self.lag_one(j, actual, commanded, a);
+        }
+    }
+
+    /// Every thruster's [`Thruster::lag_factor`] for a step of `dt_s`.
+    pub fn lag_factors(&self, dt_s: f64) -> Vec<f64> {
+        self.thrusters.iter().map(|t| t.lag_factor(dt_s)).collect()
+    }
+
+    #[inline]
+    fn lag_one(&self, j: usize, actual: &mut DVector<f64>, commanded: &DVector<f64>, a: f64) {
+        let cmd = self.thrusters[j].saturate(commanded[j]);
+        actual[j] += a * (cmd - actual[j]);
     }
 }
 

@@ -137,6 +137,8 @@ enum ActuatorState {
         /// Thrust after motor lag (and failures), N.
         actual: DVector<f64>,
         next: DVector<f64>,
+        /// Each thruster's motor-lag factor for one substep (`Thruster::lag_factor`).
+        lag_factors: Vec<f64>,
     },
     Wrench {
         commanded: Vector6<f64>,
@@ -450,6 +452,7 @@ impl Tank {
                 let n = set.len();
                 ActuatorState::Thrusters {
                     columns: set.thrusters.iter().map(|t| t.wrench_column()).collect(),
+                    lag_factors: set.lag_factors(self.config.substep_s),
                     set,
                     commanded: DVector::zeros(n),
                     actual: DVector::zeros(n),
@@ -925,9 +928,10 @@ fn plan(slot: &mut Slot, config: &TankConfig, t_s: f64) -> Result<Plan, TankErro
             commanded,
             actual,
             next,
+            lag_factors,
         } => {
             next.copy_from(actual);
-            set.lag(next, commanded, h);
+            set.lag_with_factors(next, commanded, lag_factors);
             let mut tau = Vector6::zeros();
             for (j, (t, col)) in set.thrusters.iter().zip(columns.iter()).enumerate() {
                 if slot.dead[j] {

@@ -135,19 +135,22 @@ async fn real_time_agent_over_zenoh() {
     // A sensor stream at 50 Hz; the agent's own timer drives commands. Wait for three of
     // them (bounded: 10 s of wall time).
     let mut sensor_clock = tokio::time::interval(Duration::from_millis(20));
-    let until = tokio::time::Instant::now() + Duration::from_secs(10);
-    let mut n = 0;
-    while n < 3 {
-        tokio::select! {
-            _ = sensor_clock.tick() => sample_tx.send(sample(wall())).await.unwrap(),
-            s = step_rx.recv() => {
-                let s = s.expect("the node's step channel closed");
-                assert!(matches!(&s.command.actuation, shoal_msgs::Actuation::ThrustN(f) if f.len() == 4));
-                n += 1;
+    let three_commands = async {
+        let mut n = 0;
+        while n < 3 {
+            tokio::select! {
+                _ = sensor_clock.tick() => sample_tx.send(sample(wall())).await.unwrap(),
+                s = step_rx.recv() => {
+                    let s = s.expect("the node's step channel closed");
+                    assert!(matches!(&s.command.actuation, shoal_msgs::Actuation::ThrustN(f) if f.len() == 4));
+                    n += 1;
+                }
             }
-            () = tokio::time::sleep_until(until) => panic!("{n} commands in 10 s of sensor samples"),
         }
-    }
+    };
+    tokio::time::timeout(Duration::from_secs(10), three_commands)
+        .await
+        .expect("three commands within 10 s of sensor samples");
 
     // A path: accepted; one on an axis LIRMIA III cannot drive: refused, with the reason.
     let path_key = Key::vehicle(&fleet, &id, VehicleTopic::Path).to_string();

@@ -11,19 +11,20 @@
 //!
 //! Run: `cargo bench -p shoal-tank --bench tank`.
 //!
-//! Measured on the 2-core dev machine (load ≈ 1–2 from other builds), wall time per simulated
-//! second and the real-time factor:
+//! Measured on the 2-core dev machine (load ≈ 1 from other builds), wall time per simulated
+//! second and the real-time factor, at commit 1a20693 (docs/performance.md has the before/after
+//! table and how it was measured):
 //!
 //! | vehicles | free | free, rapier every substep | crowded |
 //! |---|---|---|---|
-//! | 1 | 0.15 ms (6700×) | 0.46 ms (2200×) | 1.2 ms (860×) |
-//! | 4 | 0.54 ms (1850×) | 1.1 ms (900×) | 2.6 ms (380×) |
-//! | 16 | 2.3 ms (440×) | 3.0 ms (330×) | 4.9 ms (205×) |
-//! | 64 | 7.2 ms (140×) | 10.0 ms (100×) | 18.5 ms (54×) |
+//! | 1 | 92 µs (10 800×) | 0.66 ms (1500×) | 2.0 ms (500×) |
+//! | 4 | 0.36 ms (2760×) | 1.25 ms (800×) | 2.9 ms (345×) |
+//! | 16 | 1.42 ms (705×) | 3.5 ms (285×) | 6.5 ms (155×) |
+//! | 64 | 5.7 ms (174×) | 12.2 ms (82×) | 21 ms (47×) |
 //!
-//! In free motion ~70 % of the time is `shoal_dynamics::rk4_step` (≈ 1 µs per vehicle and
-//! substep: 4 derivatives with generic 6×6 Coriolis matrices and 3 sincos each); the 1000× goal
-//! for 16 vehicles needs a faster model evaluation there, not in the tank.
+//! In free motion about two thirds of the time is `shoal_dynamics::rk4_step` (≈ 0.4 µs per
+//! vehicle and substep: 4 matrix-free model evaluations); the 1000× goal for 16 vehicles is
+//! not met reliably on this machine (705× in paired runs, 1120× in one quiet phase).
 
 use std::hint::black_box;
 

@@ -16,14 +16,6 @@ fn bench(c: &mut Criterion) {
             b.iter(|| rk4_step(&v, black_box(&s), black_box(&tau), &env, 0.01).unwrap())
         });
     }
-    // The model's sin/cos against libm's, over the three angles of one attitude.
-    let angles = [0.1f64, -0.1, 0.5];
-    c.bench_function("sin_cos/shoal", |b| {
-        b.iter(|| black_box(&angles).map(shoal_dynamics::kinematics::sin_cos))
-    });
-    c.bench_function("sin_cos/libm", |b| {
-        b.iter(|| black_box(&angles).map(f64::sin_cos))
-    });
 }
 
 criterion_group!(benches, bench);

@@ -34,71 +34,6 @@ fn check_cos_pitch(theta_rad: f64, c: f64) -> Result<f64, GimbalLock> {
     Ok(c)
 }
 
-/// (sin x, cos x) with one shared range reduction: fdlibm's kernels (as in musl's `__sin`,
-/// `__cos`) on [−π/4, π/4] after a two-part Cody–Waite reduction by π/2, within about 1 ulp of
-/// libm's. Used on the model's hot path, where sin and cos of the same angle are both needed and
-/// the libm calls were a third of an RK4 step. |x| ≥ 2¹⁰ and non-finite x go to libm.
-#[inline]
-#[allow(clippy::excessive_precision)] // fdlibm's constants, verbatim
-pub fn sin_cos(x: f64) -> (f64, f64) {
-    const TOINT: f64 = 1.5 / f64::EPSILON;
-    const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
-    // π/2 = PIO2_1 + PIO2_1T, PIO2_1 with 33 significant bits (so k · PIO2_1 is exact).
-    const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
-    const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
-    // |x| < 2¹⁰ is a reduction error below 2⁻⁶⁰ (PIO2_1T is good to about 2⁻⁹⁰ absolute).
-    if x.is_nan() || x.abs() >= 1024.0 {
-        return x.sin_cos();
-    }
-    let (r, k) = if x.abs() <= std::f64::consts::FRAC_PI_4 {
-        (x, 0)
-    } else {
-        let k = (x * INV_PIO2 + TOINT) - TOINT;
-        (x - k * PIO2_1 - k * PIO2_1T, k as i64)
-    };
-    let (s, c) = (kernel_sin(r), kernel_cos(r));
-    match k & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
-}
-
-/// sin on [−π/4, π/4] (fdlibm `__kernel_sin` with no tail).
-#[inline]
-#[allow(clippy::excessive_precision)]
-fn kernel_sin(x: f64) -> f64 {
-    const S1: f64 = -1.666_666_666_666_663_243_48e-1;
-    const S2: f64 = 8.333_333_333_322_489_461_24e-3;
-    const S3: f64 = -1.984_126_982_985_794_931_34e-4;
-    const S4: f64 = 2.755_731_370_707_006_767_89e-6;
-    const S5: f64 = -2.505_076_025_340_686_341_95e-8;
-    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
-    let z = x * x;
-    let w = z * z;
-    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
-    x + z * x * (S1 + z * r)
-}
-
-/// cos on [−π/4, π/4] (fdlibm `__kernel_cos` with no tail).
-#[inline]
-#[allow(clippy::excessive_precision)]
-fn kernel_cos(x: f64) -> f64 {
-    const C1: f64 = 4.166_666_666_666_660_190_37e-2;
-    const C2: f64 = -1.388_888_888_887_410_957_49e-3;
-    const C3: f64 = 2.480_158_728_947_672_941_78e-5;
-    const C4: f64 = -2.755_731_435_139_066_330_35e-7;
-    const C5: f64 = 2.087_572_321_298_174_827_90e-9;
-    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
-    let z = x * x;
-    let w = z * z;
-    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
-    let hz = 0.5 * z;
-    let w = 1.0 - hz;
-    w + (((1.0 - w) - hz) + z * r)
-}
-
 /// sin and cos of the Euler angles of one η, computed once (the model's hot path needs R, T ω
 /// and the restoring terms, all from these six numbers). θ is checked as in
 /// [`checked_cos_pitch`].
@@ -114,10 +49,10 @@ pub(crate) struct Attitude {
 
 impl Attitude {
     pub fn new(eta: &Vector6<f64>) -> Result<Self, GimbalLock> {
-        let (sth, cth) = sin_cos(eta[4]);
+        let (sth, cth) = eta[4].sin_cos();
         let cth = check_cos_pitch(eta[4], cth)?;
-        let (sphi, cphi) = sin_cos(eta[3]);
-        let (spsi, cpsi) = sin_cos(eta[5]);
+        let (sphi, cphi) = eta[3].sin_cos();
+        let (spsi, cpsi) = eta[5].sin_cos();
         Ok(Self {
             sphi,
             cphi,
@@ -367,40 +302,6 @@ mod tests {
         let err = Kinematics::new(&eta).unwrap_err();
         assert!(err.to_string().contains("90.000°"), "{err}");
         assert!(Kinematics::new(&Vector6::new(0.0, 0.0, 0.0, 0.0, 1.55, 0.0)).is_ok());
-    }
-
-    #[test]
-    fn sin_cos_agrees_with_libm() {
-        let mut worst = 0.0f64;
-        let mut check = |x: f64| {
-            let (s, c) = sin_cos(x);
-            let e = (s - x.sin()).abs().max((c - x.cos()).abs());
-            worst = worst.max(e);
-            assert!(
-                e <= 4.5e-16,
-                "x = {x:e}: ({s}, {c}) vs ({}, {})",
-                x.sin(),
-                x.cos()
-            );
-        };
-        for k in -200_000..=200_000 {
-            check(k as f64 * 5.1e-3 + 1e-7);
-        }
-        for k in -64..=64 {
-            // Near multiples of π/4 and π/2, where the reduction and the quadrants switch.
-            let q = k as f64 * std::f64::consts::FRAC_PI_4;
-            for d in [-1e-9, -1e-15, 0.0, 1e-15, 1e-9] {
-                check(q + d);
-            }
-        }
-        for x in [0.0, -0.0, 1e-300, 1023.9, -1023.9, 1024.0, 5e4, -7.7e9] {
-            check(x);
-        }
-        eprintln!("sin_cos: worst difference from libm {worst:e}");
-        let (s, c) = sin_cos(f64::NAN);
-        assert!(s.is_nan() && c.is_nan());
-        let (s, c) = sin_cos(f64::INFINITY);
-        assert!(s.is_nan() && c.is_nan());
     }
 
     #[test]

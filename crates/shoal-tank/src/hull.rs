@@ -5,8 +5,8 @@ use nalgebra::{Vector3, Vector6};
 /// The third row of R(Θ) (body → NED): the world z of a body vector v is `row · v`.
 #[inline]
 pub(crate) fn down_row(eta: &Vector6<f64>) -> Vector3<f64> {
-    let (sphi, cphi) = shoal_dynamics::kinematics::sin_cos(eta[3]);
-    let (sth, cth) = shoal_dynamics::kinematics::sin_cos(eta[4]);
+    let (sphi, cphi) = eta[3].sin_cos();
+    let (sth, cth) = eta[4].sin_cos();
     Vector3::new(-sth, cth * sphi, cth * cphi)
 }
 

@@ -153,6 +153,9 @@ pub struct ThrusterSet {
     pub allocation_matrix: DMatrix<f64>,
     /// Wrench components that the thrusters can produce at all (rank of B over each axis).
     pub actuated: [bool; 6],
+    /// B⁺, for the first pass of [`ThrusterSet::allocate`] (no thruster fixed yet): one SVD per
+    /// vehicle instead of one per control step.
+    pinv: DMatrix<f64>,
 }
 
 impl ThrusterSet {
@@ -163,9 +166,9 @@ impl ThrusterSet {
             b.set_column(j, &t.wrench_column());
         }
         let mut actuated = [false; 6];
+        let pinv = pseudo_inverse(&b);
         if n > 0 {
             // An axis is actuated when some thrust vector produces a pure wrench along it.
-            let pinv = pseudo_inverse(&b);
             for (i, a) in actuated.iter_mut().enumerate() {
                 let mut e = DVector::zeros(6);
                 e[i] = 1.0;
@@ -177,6 +180,7 @@ impl ThrusterSet {
             thrusters,
             allocation_matrix: b,
             actuated,
+            pinv,
         }
     }
 
@@ -226,8 +230,11 @@ impl ThrusterSet {
             for j in (0..n).filter(|&j| fixed[j]) {
                 residual -= self.allocation_matrix.column(j) * thrust[j];
             }
-            let b_free = self.allocation_matrix.select_columns(free.iter());
-            let f_free = pseudo_inverse(&b_free) * residual;
+            let f_free = if free.len() == n {
+                &self.pinv * residual
+            } else {
+                pseudo_inverse(&self.allocation_matrix.select_columns(free.iter())) * residual
+            };
             let mut newly_fixed = false;
             for (k, &j) in free.iter().enumerate() {
                 let limited = self.thrusters[j].saturate(f_free[k]);

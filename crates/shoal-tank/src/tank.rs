@@ -130,7 +130,7 @@ const FLOOR: u128 = u128::MAX - 1;
 #[derive(Debug, Clone)]
 enum ActuatorState {
     Thrusters {
-        set: ThrusterSet,
+        set: Box<ThrusterSet>,
         /// The wrench of one newton of each thruster, (d, r × d).
         columns: Vec<Vector6<f64>>,
         commanded: DVector<f64>,
@@ -453,7 +453,7 @@ impl Tank {
                 ActuatorState::Thrusters {
                     columns: set.thrusters.iter().map(|t| t.wrench_column()).collect(),
                     lag_factors: set.lag_factors(self.config.substep_s),
-                    set,
+                    set: Box::new(set),
                     commanded: DVector::zeros(n),
                     actual: DVector::zeros(n),
                     next: DVector::zeros(n),

@@ -93,9 +93,14 @@ impl AgentFile {
             .map_err(|e| format!("agent file `{}`: {e}", path.display()))?;
         let mut f: AgentFile =
             toml::from_str(&text).map_err(|e| format!("agent file `{}`: {e}", path.display()))?;
+        let fields = shoal_toml::FieldMap::new(&text);
         let bad = |field: &str, problem: String| {
+            let line = fields
+                .offset_of(field)
+                .map(|o| format!(", line {}", shoal_toml::line_column(&text, o).0))
+                .unwrap_or_default();
             format!(
-                "agent file `{}`: field `{field}`: {problem}",
+                "agent file `{}`{line}: field `{field}`: {problem}",
                 path.display()
             )
         };

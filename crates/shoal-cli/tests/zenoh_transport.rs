@@ -223,5 +223,21 @@ fn an_agent_file_with_a_typo_names_the_file_line_and_field() {
         err.contains("bad.toml") && err.contains("line 6") && err.contains("link_timeout"),
         "{err}"
     );
+    // A value out of range: found after parsing, located all the same.
+    let g = tmp.join("negative.toml");
+    write(
+        &g,
+        "fleet = \"f\"\nscenario = \"x.toml\"\ntiming = \"lockstep\"\nhardware = \"tank\"\nstate_period_s = -1.0\n",
+    );
+    let out = shoal(&["agent", "--vehicle", "v", "--config", g.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("negative.toml")
+            && err.contains("line 5")
+            && err.contains("state_period_s")
+            && err.contains("got -1"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&tmp);
 }

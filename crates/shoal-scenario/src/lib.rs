@@ -13,7 +13,6 @@
 pub mod error;
 pub mod gains;
 pub mod load;
-pub mod locate;
 pub mod output;
 pub mod paper;
 pub mod runner;

@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use shoal_dynamics::{BUILTIN_IDS, VehicleParams};
 
 use crate::error::ScenarioError;
-use crate::locate::{FieldMap, line_column};
 use crate::spec::{ControllerKind, ScenarioSpec};
 use crate::validate;
+use shoal_toml::{FieldMap, line_column};
 
 /// A validated scenario, with its vehicle models loaded.
 #[derive(Debug, Clone)]

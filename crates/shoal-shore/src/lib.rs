@@ -18,7 +18,6 @@
 
 pub mod deconflict;
 pub mod error;
-pub mod locate;
 pub mod mission;
 pub mod node;
 pub mod record;

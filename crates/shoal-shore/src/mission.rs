@@ -38,7 +38,7 @@ use shoal_msgs::{
 
 use crate::deconflict::Strategy;
 use crate::error::ShoreError;
-use crate::locate::{FieldMap, line_column};
+use shoal_toml::{FieldMap, line_column};
 
 /// One mission file, as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -1,7 +1,10 @@
-//! Maps between byte offsets in a TOML text and field paths such as `vehicles[2].path.z.period_s`,
+//! # shoal-toml
+//!
+//! Maps between byte offsets in a TOML text and field paths such as `vehicles[2].gains.gsta.z.k1`,
 //! so that both parse errors (which carry a span) and validation errors (which carry a path) can
-//! name the file, the line and the field. (The same as `shoal_scenario::locate`, kept here so
-//! that the shore does not depend on the tank and its physics engine.)
+//! name the file, the line and the field. Shared by scenario files (shoal-scenario), mission
+//! files (shoal-shore) and agent files (shoal-cli); its own crate so that the shore does not
+//! depend on the tank and its physics engine.
 
 use std::ops::Range;
 

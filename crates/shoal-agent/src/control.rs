@@ -11,8 +11,8 @@
 //! does: a control step uses the newest reading of every channel.
 
 use nalgebra::Vector6;
-use shoal_control::{Autopilot, Measurement, Targets, TrackingMode};
-use shoal_dynamics::{Kinematics, ThrusterSet};
+use shoal_control::{Autopilot, HeldReadings, Measurement, Targets, TrackingMode};
+use shoal_dynamics::ThrusterSet;
 use shoal_msgs::SensorSample;
 
 /// What one control step commands, and what the law saw (for the control report).
@@ -74,38 +74,20 @@ impl Held {
         }
     }
 
-    /// The measurement the autopilot needs, once every channel it needs has been read.
-    /// (The same rules as the direct runner's, see the module docs.)
+    /// The measurement the autopilot needs, once every channel it needs has been read (the
+    /// direct runner's rules: [`HeldReadings::measurement`]).
     fn measurement(&self, mode: TrackingMode) -> Option<Measurement> {
-        let roll = self.roll_rad.unwrap_or(0.0);
-        let pitch = self.pitch_rad.unwrap_or(0.0);
-        let yaw = self.yaw_rad?;
-        let depth = self.depth_m.or(self.position_ned_m.map(|p| p[2]))?;
-        let nu = self.velocity_body.map(Vector6::from);
-        let eta_dot = nu.and_then(|nu| {
-            let eta = Vector6::new(0.0, 0.0, depth, roll, pitch, yaw);
-            Kinematics::new(&eta).ok().map(|k| k.eta_dot(&nu))
-        });
-        // The gyro gives the body rate r; ψ̇ = (q sin φ + r cos φ) / cos θ, with q unknown
-        // unless the full velocity is measured.
-        let yaw_rate = eta_dot
-            .map(|d| d[5])
-            .or_else(|| self.yaw_rate_rad_s.map(|r| r * roll.cos() / pitch.cos()));
-        let eta = match (mode, self.position_ned_m) {
-            (TrackingMode::SixDof, None) => return None,
-            (_, Some(p)) => Some(Vector6::new(p[0], p[1], depth, roll, pitch, yaw)),
-            (_, None) => None,
-        };
-        Some(Measurement {
-            depth_m: depth,
-            roll_rad: roll,
-            pitch_rad: pitch,
-            yaw_rad: yaw,
-            depth_rate_m_s: eta_dot.map(|d| d[2]),
-            yaw_rate_rad_s: yaw_rate,
-            eta,
-            nu,
-        })
+        let roll_pitch_rad = (self.roll_rad.is_some() || self.pitch_rad.is_some())
+            .then(|| [self.roll_rad.unwrap_or(0.0), self.pitch_rad.unwrap_or(0.0)]);
+        HeldReadings {
+            yaw_rad: self.yaw_rad,
+            yaw_rate_rad_s: self.yaw_rate_rad_s,
+            roll_pitch_rad,
+            depth_m: self.depth_m,
+            position_ned_m: self.position_ned_m,
+            velocity_body: self.velocity_body,
+        }
+        .measurement(mode)
     }
 }
 

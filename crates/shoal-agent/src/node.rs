@@ -301,13 +301,15 @@ impl<H: Hardware> Node<H> {
 
     async fn control(&mut self, tick: u64, t_s: f64) -> Result<(), LinkError> {
         let step = self.agent.control(tick, t_s);
+        // State before thrust: in lockstep the thrust lets the tank's clock move on, and a
+        // shore judging silence by that clock must not see the clock overtake the state.
+        self.status(t_s).await?;
         self.hal
             .actuate(&step)
             .await
             .map_err(|e| LinkError::Closed(e.to_string()))?;
         self.report.commands += 1;
-        self.publish(step.transitions).await?;
-        self.status(t_s).await
+        self.publish(step.transitions).await
     }
 
     /// State and telemetry, each at its own rate.

@@ -329,6 +329,55 @@ pub struct Measurement {
     pub nu: Option<Vector6<f64>>,
 }
 
+/// The newest reading of each sensor channel, held between samples (zero-order hold), SI. The
+/// one place where held readings become a [`Measurement`], so that the direct runner and the
+/// agent over Zenoh compute the same numbers from the same samples.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct HeldReadings {
+    pub yaw_rad: Option<f64>,
+    /// The gyro's body rate r.
+    pub yaw_rate_rad_s: Option<f64>,
+    pub roll_pitch_rad: Option<[f64; 2]>,
+    pub depth_m: Option<f64>,
+    pub position_ned_m: Option<[f64; 3]>,
+    /// ν = (u, v, w, p, q, r).
+    pub velocity_body: Option<[f64; 6]>,
+}
+
+impl HeldReadings {
+    /// The measurement the autopilot needs, once every channel it needs has been read.
+    pub fn measurement(&self, mode: TrackingMode) -> Option<Measurement> {
+        let [roll, pitch] = self.roll_pitch_rad.unwrap_or([0.0, 0.0]);
+        let yaw = self.yaw_rad?;
+        let depth = self.depth_m.or(self.position_ned_m.map(|p| p[2]))?;
+        let nu = self.velocity_body.map(Vector6::from);
+        let eta_dot = nu.and_then(|nu| {
+            let eta = Vector6::new(0.0, 0.0, depth, roll, pitch, yaw);
+            Kinematics::new(&eta).ok().map(|k| k.eta_dot(&nu))
+        });
+        // The gyro gives the body rate r; ψ̇ = (q sin φ + r cos φ) / cos θ, with q unknown
+        // unless the full velocity is measured.
+        let yaw_rate = eta_dot
+            .map(|d| d[5])
+            .or_else(|| self.yaw_rate_rad_s.map(|r| r * roll.cos() / pitch.cos()));
+        let eta = match (mode, self.position_ned_m) {
+            (TrackingMode::SixDof, None) => return None,
+            (_, Some(p)) => Some(Vector6::new(p[0], p[1], depth, roll, pitch, yaw)),
+            (_, None) => None,
+        };
+        Some(Measurement {
+            depth_m: depth,
+            roll_rad: roll,
+            pitch_rad: pitch,
+            yaw_rad: yaw,
+            depth_rate_m_s: eta_dot.map(|d| d[2]),
+            yaw_rate_rad_s: yaw_rate,
+            eta,
+            nu,
+        })
+    }
+}
+
 impl Measurement {
     /// Ideal full-state sensors (simulation).
     pub fn from_state(s: &State) -> Self {

@@ -27,8 +27,8 @@ pub mod plant;
 pub mod reference;
 
 pub use autopilot::{
-    Autopilot, AutopilotConfig, Command, ConfigError, ControllerKind, Fault, Gains, Measurement,
-    TrackingMode, WrenchLimitSource,
+    Autopilot, AutopilotConfig, Command, ConfigError, ControllerKind, Fault, Gains, HeldReadings,
+    Measurement, TrackingMode, WrenchLimitSource,
 };
 pub use bbsc::{Bbsc6, BbscAxis, BbscAxisGains, BbscGains};
 pub use estimator::{EstimatorConfig, RobustDifferentiator};

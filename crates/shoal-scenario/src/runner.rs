@@ -22,10 +22,10 @@ use nalgebra::{DVector, Vector6};
 use shoal_control::metrics::AxisMetrics as MetricsAccumulator;
 use shoal_control::reference::angle_error;
 use shoal_control::{
-    Autopilot, AutopilotConfig, Measurement, Reference, ReferenceSet, TrackingMode,
+    Autopilot, AutopilotConfig, HeldReadings, Measurement, Reference, ReferenceSet, TrackingMode,
     WrenchLimitSource,
 };
-use shoal_dynamics::{Kinematics, State, ThrusterSet, Vehicle};
+use shoal_dynamics::{State, ThrusterSet, Vehicle};
 use shoal_tank::{Actuator, SensorConfig, SensorSample, Tank, VehicleIndex};
 
 use crate::error::ScenarioError;
@@ -58,55 +58,21 @@ pub struct Actuation {
 
 /// The last reading of each sensor channel (zero-order hold between samples).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-struct Held {
-    yaw_rad: Option<f64>,
-    yaw_rate_rad_s: Option<f64>,
-    roll_pitch_rad: Option<[f64; 2]>,
-    depth_m: Option<f64>,
-    position_ned_m: Option<[f64; 3]>,
-    velocity_body: Option<[f64; 6]>,
-}
+struct Held(HeldReadings);
 
 impl Held {
     fn update(&mut self, s: &SensorSample) {
-        self.yaw_rad = s.yaw_rad.or(self.yaw_rad);
-        self.yaw_rate_rad_s = s.yaw_rate_rad_s.or(self.yaw_rate_rad_s);
-        self.roll_pitch_rad = s.roll_pitch_rad.or(self.roll_pitch_rad);
-        self.depth_m = s.depth_m.or(self.depth_m);
-        self.position_ned_m = s.position_ned_m.or(self.position_ned_m);
-        self.velocity_body = s.velocity_body.or(self.velocity_body);
+        let h = &mut self.0;
+        h.yaw_rad = s.yaw_rad.or(h.yaw_rad);
+        h.yaw_rate_rad_s = s.yaw_rate_rad_s.or(h.yaw_rate_rad_s);
+        h.roll_pitch_rad = s.roll_pitch_rad.or(h.roll_pitch_rad);
+        h.depth_m = s.depth_m.or(h.depth_m);
+        h.position_ned_m = s.position_ned_m.or(h.position_ned_m);
+        h.velocity_body = s.velocity_body.or(h.velocity_body);
     }
 
-    /// The measurement the autopilot needs, once every channel it needs has been read.
     fn measurement(&self, mode: TrackingMode) -> Option<Measurement> {
-        let [roll, pitch] = self.roll_pitch_rad.unwrap_or([0.0, 0.0]);
-        let yaw = self.yaw_rad?;
-        let depth = self.depth_m.or(self.position_ned_m.map(|p| p[2]))?;
-        let nu = self.velocity_body.map(Vector6::from);
-        let eta_dot = nu.and_then(|nu| {
-            let eta = Vector6::new(0.0, 0.0, depth, roll, pitch, yaw);
-            Kinematics::new(&eta).ok().map(|k| k.eta_dot(&nu))
-        });
-        // The gyro gives the body rate r; ψ̇ = (q sin φ + r cos φ) / cos θ, with q unknown
-        // unless the full velocity is measured.
-        let yaw_rate = eta_dot
-            .map(|d| d[5])
-            .or_else(|| self.yaw_rate_rad_s.map(|r| r * roll.cos() / pitch.cos()));
-        let eta = match (mode, self.position_ned_m) {
-            (TrackingMode::SixDof, None) => return None,
-            (_, Some(p)) => Some(Vector6::new(p[0], p[1], depth, roll, pitch, yaw)),
-            (_, None) => None,
-        };
-        Some(Measurement {
-            depth_m: depth,
-            roll_rad: roll,
-            pitch_rad: pitch,
-            yaw_rad: yaw,
-            depth_rate_m_s: eta_dot.map(|d| d[2]),
-            yaw_rate_rad_s: yaw_rate,
-            eta,
-            nu,
-        })
+        self.0.measurement(mode)
     }
 }
 

@@ -95,9 +95,8 @@ impl AgentFile {
             toml::from_str(&text).map_err(|e| format!("agent file `{}`: {e}", path.display()))?;
         let fields = shoal_toml::FieldMap::new(&text);
         let bad = |field: &str, problem: String| {
-            let line = fields
-                .offset_of(field)
-                .map(|o| format!(", line {}", shoal_toml::line_column(&text, o).0))
+            let line = shoal_toml::line_of(&fields, &text, field)
+                .map(|l| format!(", line {l}"))
                 .unwrap_or_default();
             format!(
                 "agent file `{}`{line}: field `{field}`: {problem}",

@@ -8,7 +8,6 @@ use shoal_dynamics::{BUILTIN_IDS, VehicleParams};
 use crate::error::ScenarioError;
 use crate::spec::{ControllerKind, ScenarioSpec};
 use crate::validate;
-use shoal_toml::{FieldMap, line_column};
 
 /// A validated scenario, with its vehicle models loaded.
 #[derive(Debug, Clone)]
@@ -49,24 +48,17 @@ impl Scenario {
 
     /// Parses and validates `text` as if read from `file`.
     pub fn parse(text: &str, file: &Path) -> Result<Self, ScenarioError> {
-        let fields = FieldMap::new(text);
-        let spec: ScenarioSpec = toml::from_str(text).map_err(|e| {
-            let offset = e.span().map_or(0, |s| s.start);
-            let (line, column) = line_column(text, offset);
-            ScenarioError::Parse {
+        let (spec, fields) =
+            shoal_toml::from_str::<ScenarioSpec>(text).map_err(|f| ScenarioError::Parse {
                 file: file.to_path_buf(),
-                line,
-                column,
-                field: e
-                    .span()
-                    .and_then(|_| fields.path_at(offset))
-                    .map(String::from),
-                message: e.message().trim().to_string(),
-            }
-        })?;
+                line: f.line,
+                column: f.column,
+                field: f.field,
+                message: f.message,
+            })?;
         let invalid = |p: Problem| ScenarioError::Invalid {
             file: file.to_path_buf(),
-            line: fields.offset_of(&p.field).map(|o| line_column(text, o).0),
+            line: shoal_toml::line_of(&fields, text, &p.field),
             field: p.field,
             message: p.message,
         };

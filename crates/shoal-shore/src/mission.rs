@@ -38,7 +38,6 @@ use shoal_msgs::{
 
 use crate::deconflict::Strategy;
 use crate::error::ShoreError;
-use shoal_toml::{FieldMap, line_column};
 
 /// One mission file, as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -263,24 +262,17 @@ impl Mission {
 
     /// Parses and validates `text` as if read from `file`.
     pub fn parse(text: &str, file: &Path) -> Result<Self, ShoreError> {
-        let fields = FieldMap::new(text);
-        let spec: MissionSpec = toml::from_str(text).map_err(|e| {
-            let offset = e.span().map_or(0, |s| s.start);
-            let (line, column) = line_column(text, offset);
-            ShoreError::Parse {
+        let (spec, fields) =
+            shoal_toml::from_str::<MissionSpec>(text).map_err(|f| ShoreError::Parse {
                 file: file.to_path_buf(),
-                line,
-                column,
-                field: e
-                    .span()
-                    .and_then(|_| fields.path_at(offset))
-                    .map(String::from),
-                message: e.message().trim().to_string(),
-            }
-        })?;
+                line: f.line,
+                column: f.column,
+                field: f.field,
+                message: f.message,
+            })?;
         Self::from_spec(spec, file).map_err(|p| ShoreError::Invalid {
             file: file.to_path_buf(),
-            line: fields.offset_of(&p.field).map(|o| line_column(text, o).0),
+            line: shoal_toml::line_of(&fields, text, &p.field),
             field: p.field,
             message: p.message,
         })

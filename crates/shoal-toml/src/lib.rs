@@ -125,6 +125,43 @@ fn join(prefix: &str, key: &str) -> String {
     }
 }
 
+/// Why a TOML text could not be deserialized: where, and what the parser said.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ParseFailure {
+    pub line: usize,
+    pub column: usize,
+    /// The field path at the error, when the error points into the document.
+    pub field: Option<String>,
+    pub message: String,
+}
+
+/// Deserializes `text` as `T` (as strictly as `T`'s serde attributes say) and returns it with
+/// the text's [`FieldMap`], for locating the validation errors that come later.
+pub fn from_str<T: serde::de::DeserializeOwned>(text: &str) -> Result<(T, FieldMap), ParseFailure> {
+    let fields = FieldMap::new(text);
+    match toml::from_str(text) {
+        Ok(value) => Ok((value, fields)),
+        Err(e) => {
+            let offset = e.span().map_or(0, |s| s.start);
+            let (line, column) = line_column(text, offset);
+            Err(ParseFailure {
+                line,
+                column,
+                field: e
+                    .span()
+                    .and_then(|_| fields.path_at(offset))
+                    .map(String::from),
+                message: e.message().trim().to_string(),
+            })
+        }
+    }
+}
+
+/// The line (1-based) where `path` is written in `text`, if it is.
+pub fn line_of(fields: &FieldMap, text: &str, path: &str) -> Option<usize> {
+    fields.offset_of(path).map(|o| line_column(text, o).0)
+}
+
 /// 1-based line and column of a byte offset.
 pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(text.len());

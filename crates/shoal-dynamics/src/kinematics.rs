@@ -49,21 +49,26 @@ pub(crate) struct Attitude {
 
 impl Attitude {
     pub fn new(eta: &Vector6<f64>) -> Result<Self, GimbalLock> {
-        let (sth, cth) = eta[4].sin_cos();
-        let cth = check_cos_pitch(eta[4], cth)?;
-        let (sphi, cphi) = eta[3].sin_cos();
-        let (spsi, cpsi) = eta[5].sin_cos();
-        Ok(Self {
+        let a = Self::unchecked(eta[3], eta[4], eta[5]);
+        check_cos_pitch(eta[4], a.cth)?;
+        Ok(a)
+    }
+
+    fn unchecked(phi: f64, theta: f64, psi: f64) -> Self {
+        let (sphi, cphi) = phi.sin_cos();
+        let (sth, cth) = theta.sin_cos();
+        let (spsi, cpsi) = psi.sin_cos();
+        Self {
             sphi,
             cphi,
             sth,
             cth,
             spsi,
             cpsi,
-        })
+        }
     }
 
-    /// R(Θ), as [`rotation`].
+    /// R(Θ) = Rz(ψ) Ry(θ) Rx(φ), body → NED.
     #[inline]
     pub fn rotation(&self) -> Matrix3<f64> {
         let Self {
@@ -102,20 +107,7 @@ impl Attitude {
 
 /// Rotation body → NED, R(Θ) = Rz(ψ) Ry(θ) Rx(φ).
 pub fn rotation(phi: f64, theta: f64, psi: f64) -> Matrix3<f64> {
-    let (sphi, cphi) = phi.sin_cos();
-    let (sth, cth) = theta.sin_cos();
-    let (spsi, cpsi) = psi.sin_cos();
-    Matrix3::new(
-        cpsi * cth,
-        -spsi * cphi + cpsi * sth * sphi,
-        spsi * sphi + cpsi * cphi * sth,
-        spsi * cth,
-        cpsi * cphi + sphi * sth * spsi,
-        -cpsi * sphi + sth * spsi * cphi,
-        -sth,
-        cth * sphi,
-        cth * cphi,
-    )
+    Attitude::unchecked(phi, theta, psi).rotation()
 }
 
 /// Angular-velocity transformation T(Θ): Θ̇ = T(Θ) ω.

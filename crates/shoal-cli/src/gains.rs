@@ -1,7 +1,7 @@
 //! `shoal gains …`: controller gain design (the `shoal-gains` crate) from the command line.
 //!
 //! Human output is a small table; `--json` prints exactly one JSON object on stdout, in the shape
-//! of `shared/contracts/gains.schema.json`.
+//! of `docs/contracts/gains.schema.json`.
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -83,7 +83,7 @@ struct GstaArgs {
     /// gains (k1 > alpha always).
     #[arg(long, value_name = "ALPHA", value_parser = positive, allow_hyphen_values = true)]
     alpha: f64,
-    /// Print exactly one JSON object (shared/contracts/gains.schema.json) instead of the table.
+    /// Print exactly one JSON object (docs/contracts/gains.schema.json) instead of the table.
     #[arg(long)]
     json: bool,
 }
@@ -103,7 +103,7 @@ struct BbscArgs {
     /// acceleration: m/s^2 for a translation (depth), rad/s^2 for a rotation (yaw).
     #[arg(long, value_name = "DELTA", value_parser = non_negative, allow_hyphen_values = true)]
     delta: f64,
-    /// Print exactly one JSON object (shared/contracts/gains.schema.json) instead of the table.
+    /// Print exactly one JSON object (docs/contracts/gains.schema.json) instead of the table.
     #[arg(long)]
     json: bool,
 }
@@ -195,7 +195,7 @@ fn positive(text: &str) -> Result<f64, String> {
     }
 }
 
-// ---- JSON (shared/contracts/gains.schema.json) ------------------------------------------------
+// ---- JSON (docs/contracts/gains.schema.json) --------------------------------------------------
 
 /// `shoal gains gsta --json`. `feasible`, `k1`, `k2`, `P`, `max_eig_w` are the contract; the
 /// gains and P are null unless the LMI was solved and verified. The rest is extra detail.

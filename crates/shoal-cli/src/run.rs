@@ -3,7 +3,7 @@
 //!
 //! - default: a table of every tracked axis's metrics on stdout;
 //! - `--json`: exactly one JSON object on stdout, the shape of
-//!   `shared/contracts/run-summary.schema.json`;
+//!   `docs/contracts/run-summary.schema.json`;
 //! - `--out DIR`: also `summary.json`, a CSV per vehicle, PNG plots and `report.md` in DIR.
 //!
 //! A progress bar is drawn on stderr when it is a terminal and `--json` is not given.

@@ -1,5 +1,5 @@
-//! Runs the real `shoal` binary and checks `shoal gains … --json` against the shared contract
-//! `shared/contracts/gains.schema.json` (the repository is checked out with `shared/` beside it).
+//! Runs the real `shoal` binary and checks `shoal gains … --json` against the contract
+//! `docs/contracts/gains.schema.json`.
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
@@ -7,7 +7,10 @@ use std::process::{Command, Output};
 use serde_json::Value;
 
 fn schema_path() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/contracts/gains.schema.json")
+    PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/contracts/gains.schema.json"
+    ))
 }
 
 fn validator() -> jsonschema::Validator {

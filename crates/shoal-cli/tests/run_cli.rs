@@ -28,9 +28,13 @@ fn json_is_one_object_valid_against_the_contract() {
         "one line of JSON: {stdout}"
     );
     let value: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let schema_path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/contracts/run-summary.schema.json"
+    );
     let schema: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(root().join("../shared/contracts/run-summary.schema.json"))
-            .unwrap(),
+        &std::fs::read_to_string(schema_path)
+            .unwrap_or_else(|e| panic!("cannot read the contract {schema_path}: {e}")),
     )
     .unwrap();
     let validator = jsonschema::validator_for(&schema).unwrap();

@@ -4,7 +4,8 @@
 //!
 //! with M = M_RB + M_A and ν_r = ν − ν_c the velocity relative to an irrotational water current.
 //! As in Fossen's PythonVehicleSimulator, M_A ν̇_c is neglected (slowly varying currents) and the
-//! Munk moments of C_A are kept (shared/reference/fossen-bluerov2-heavy depends on them).
+//! Munk moments of C_A are kept (the reference trajectories in
+//! `tests/data/fossen-bluerov2-heavy/` depend on them; `docs/vehicles.md`).
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 

@@ -1,19 +1,31 @@
 //! The BlueROV2 Heavy model against open-loop trajectories computed with Fossen's own
-//! PythonVehicleSimulator building blocks (shared/reference/fossen-bluerov2-heavy).
+//! PythonVehicleSimulator building blocks (`tests/data/fossen-bluerov2-heavy/`, whose README
+//! gives their provenance, conditions and analytic checks).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use nalgebra::Vector6;
 use shoal_dynamics::{Environment, State, Vehicle, rk4_step};
 
-fn reference_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference/fossen-bluerov2-heavy")
+const REFERENCE_DIR: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/data/fossen-bluerov2-heavy"
+);
+
+/// The path of one reference file, which must exist (it is part of the repository).
+fn reference_file(name: &str) -> PathBuf {
+    let path = Path::new(REFERENCE_DIR).join(name);
+    assert!(
+        path.is_file(),
+        "reference file {} is missing (it ships with the repository, see the README beside it)",
+        path.display()
+    );
+    path
 }
 
 /// Rows (t, η, ν) of one reference file.
 fn read_reference(name: &str) -> Vec<(f64, Vector6<f64>, Vector6<f64>)> {
-    let path = reference_dir().join(name);
+    let path = reference_file(name);
     let mut reader =
         csv::Reader::from_path(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     reader
@@ -60,8 +72,11 @@ const TOLERANCE: f64 = 1e-9;
 
 #[test]
 fn parameters_match_the_reference_file() {
-    let text = std::fs::read_to_string(reference_dir().join("params.json")).unwrap();
-    let j: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let path = reference_file("params.json");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let j: serde_json::Value = serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()));
     let v = Vehicle::builtin("bluerov2-heavy").unwrap();
     let p = &v.params;
     let f = |k: &str| j[k].as_f64().unwrap();

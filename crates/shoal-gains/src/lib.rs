@@ -1,7 +1,7 @@
 //! Controller gain design for shoal: pure functions, no I/O.
 //!
-//! Paper: "AUV Robust Path Tracking: GSTA and Block Backstepping Controllers"
-//! (`shared/seed/000_fbe57a97409dea5f.txt`).
+//! Paper: Campos et al., "AUV Robust Path Tracking: GSTA and Block Backstepping Controllers";
+//! equation numbers are the paper's, as in `docs/control.md`, which derives the laws.
 //!
 //! * **GSTA** (§3.1): [`gsta_gains_lmi`] designs (k₁, k₂) from the LMI (32), solved with the
 //!   clarabel conic solver and checked independently with nalgebra; [`check_gsta_hurwitz`]

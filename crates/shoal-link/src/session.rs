@@ -1,6 +1,6 @@
 //! Sessions on explicit endpoints, and bounded open and close.
 //!
-//! Zenoh facts this module relies on (checked with zenoh 1.10.2, see `shared/DESIGN.md` §2):
+//! Zenoh facts this module relies on (checked with zenoh 1.10.2, see `docs/ARCHITECTURE.md`):
 //! a session without explicit listen endpoints listens on every interface, so every config
 //! built here sets them (or, for a client, none); multicast scouting is off so that nothing
 //! leaves the loopback interface; `close()` can block up to 10 s, so [`close`] bounds it.

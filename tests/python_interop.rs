@@ -1,5 +1,7 @@
 //! A Python client follows a fleet and commands it with nothing but `eclipse-zenoh` and the
 //! standard `json` module, as `docs/protocol.md` describes (tests/python/follow_and_command.py).
+//! Every sample it receives (state, telemetry, clock, failsafe, the ack) must carry the Zenoh
+//! encoding `application/json`.
 //!
 //! The test installs what it needs itself: a virtual environment under `target/python-venv`
 //! with `eclipse-zenoh==1.10.2` from PyPI (kept for later runs), so `cargo xtask test` on a
@@ -159,6 +161,14 @@ async fn a_python_client_follows_the_fleet_and_commands_it() {
         "{out}"
     );
     assert_eq!(out["ack"]["body"]["accepted"], true, "{out}");
+    // The script exits non-zero on any sample not encoded `application/json`; here every
+    // stream it checked must have had some (docs/protocol.md §3).
+    for stream in ["state", "telemetry", "clock", "failsafe", "ack"] {
+        assert!(
+            out["encodings"][stream].as_u64().unwrap_or(0) >= 1,
+            "no `{stream}` sample checked for application/json: {out}"
+        );
+    }
     let causes: Vec<&str> = out["transitions"]
         .as_array()
         .unwrap()

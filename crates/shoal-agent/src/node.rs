@@ -23,6 +23,7 @@ use shoal_msgs::{
     SensorSample, Sequencer, ShoreTopic, Telemetry, VehicleId, VehicleState, VehicleTopic, encode,
 };
 use zenoh::Session;
+use zenoh::bytes::Encoding;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::Subscriber;
@@ -400,7 +401,10 @@ impl<H: Hardware> Node<H> {
     async fn reply(&self, q: &Query, key: &str, bytes: Result<Vec<u8>, shoal_msgs::Error>) {
         match bytes {
             Ok(b) => {
-                if let Err(e) = q.reply(key.to_owned(), b).await {
+                let reply = q
+                    .reply(key.to_owned(), b)
+                    .encoding(Encoding::APPLICATION_JSON);
+                if let Err(e) = reply.await {
                     tracing::warn!("{}: could not reply on `{key}`: {e}", self.config.vehicle);
                 }
             }

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use shoal_msgs::{Header, Key, Message, NodeId, Sequencer, encode_into};
 use zenoh::Session;
-use zenoh::bytes::ZBytes;
+use zenoh::bytes::{Encoding, ZBytes};
 use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::{Sample, SampleKind};
@@ -43,7 +43,10 @@ impl<M: Message> Outbox<M> {
         qos: Qos,
     ) -> Result<Self, LinkError> {
         let key = key.to_string();
-        let builder = session.declare_publisher(key.clone());
+        // Every payload is JSON (docs/protocol.md §3): say so to generic Zenoh clients.
+        let builder = session
+            .declare_publisher(key.clone())
+            .encoding(Encoding::APPLICATION_JSON);
         let builder = match qos {
             Qos::Control => builder
                 .congestion_control(CongestionControl::Block)
@@ -85,6 +88,8 @@ impl<M: Message> Outbox<M> {
         self.buf.clear();
         encode_into(&mut self.buf, &header, body)?;
         let payload = ZBytes::from(self.buf.clone());
+        // The publisher's encoding, `application/json`. The attachment has no encoding in
+        // Zenoh; a control report is JSON too (docs/protocol.md §10.4).
         let put = self.publisher.put(payload);
         let result = match attachment {
             Some(a) => put.attachment(a).await,

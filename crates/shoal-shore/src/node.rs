@@ -29,6 +29,7 @@ use shoal_msgs::keys::whole_fleet;
 use shoal_msgs::{Clock, Key, ShoreTopic, VehicleId, VehicleTopic, decode};
 use tokio::sync::mpsc;
 use zenoh::Session;
+use zenoh::bytes::Encoding;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::SampleKind;
 
@@ -175,6 +176,7 @@ pub async fn run(
     let hb_key = Key::shore(&fleet, ShoreTopic::Heartbeat).to_string();
     let heartbeat = session
         .declare_publisher(hb_key.clone())
+        .encoding(Encoding::APPLICATION_JSON)
         // docs/protocol.md §6: a late heartbeat is worthless, a lost one shows as a timeout.
         .congestion_control(CongestionControl::Drop)
         .priority(Priority::InteractiveHigh)
@@ -344,6 +346,7 @@ async fn query(
     let replies = session
         .get(key)
         .payload(payload)
+        .encoding(Encoding::APPLICATION_JSON)
         // docs/protocol.md §6: a path assignment must arrive; it is rare and not urgent.
         .congestion_control(CongestionControl::Block)
         .priority(Priority::InteractiveLow)

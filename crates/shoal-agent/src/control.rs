@@ -1,19 +1,19 @@
-//! The vehicle's control stack: sensor hold, the autopilot (controller + velocity estimator of
-//! `shoal-control`) and thrust allocation (`shoal-dynamics`), driven by targets.
+//! The vehicle's control stack: sensor hold, the law (the autopilot — controller + velocity
+//! estimator of `shoal-control` — or an open-loop thrust programme) and thrust allocation
+//! (`shoal-dynamics`), driven by targets.
 //!
-//! It is the closed-loop half of `shoal_scenario::runner::VehicleController` with the path
-//! taken out: whoever owns the stack decides the targets (the accepted mission, a failsafe
-//! hold, an ascent). Given the targets the direct runner samples from its path, it computes
-//! the same numbers bit for bit — `shoal run --transport zenoh` checks exactly that against
-//! `--transport direct` for every paper scenario — so the two must change together.
+//! Whoever owns the stack decides the targets (the accepted mission, a failsafe hold, an
+//! ascent): the [`crate::Agent`]. This is the only code that turns sensor samples into thrust,
+//! in every transport (`shoal run --transport direct`, the Zenoh tank link, a real vehicle).
 //!
 //! Sensor channels are held between readings (zero-order hold), as a real vehicle's driver
 //! does: a control step uses the newest reading of every channel.
 
-use nalgebra::Vector6;
+use nalgebra::{DVector, Vector6};
+use serde::{Deserialize, Serialize};
 use shoal_control::{Autopilot, HeldReadings, Measurement, Targets, TrackingMode};
 use shoal_dynamics::ThrusterSet;
-use shoal_msgs::SensorSample;
+use shoal_msgs::{ControlReport, SensorSample};
 
 /// What one control step commands, and what the law saw (for the control report).
 #[derive(Debug, Clone, PartialEq)]
@@ -35,6 +35,19 @@ pub struct Output {
 }
 
 impl Output {
+    /// The control report of this output (the attachment of the thrust command on the wire).
+    pub fn report(&self) -> ControlReport {
+        let a = |v: &Vector6<f64>| std::array::from_fn(|i| v[i]);
+        ControlReport {
+            wrench_body: a(&self.wrench_body),
+            achieved_body: a(&self.achieved_body),
+            saturated: self.saturated,
+            estimate: a(&self.estimate),
+            rate: a(&self.rate),
+            fault: self.fault.clone(),
+        }
+    }
+
     /// Every number finite (what the failsafe's non-finite check looks at).
     pub fn is_finite(&self) -> bool {
         self.thrust_n.iter().all(|x| x.is_finite())
@@ -91,10 +104,38 @@ impl Held {
     }
 }
 
+/// A thrust programme: piecewise constant from each step's `t_s` on (no feedback).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenLoopProgram {
+    pub steps: Vec<OpenLoopStep>,
+}
+
+/// One step: either a thrust per thruster (in the vehicle file's order) or a body wrench
+/// (allocated to the thrusters, or applied exactly with the ideal actuator).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenLoopStep {
+    pub t_s: f64,
+    #[serde(default)]
+    pub thrust_n: Option<Vec<f64>>,
+    #[serde(default)]
+    pub wrench: Option<[f64; 6]>,
+}
+
+/// What turns readings and targets into a body wrench.
+#[derive(Debug, Clone)]
+enum Law {
+    /// Feedback: GSTA, BBSC or PID with its estimator (`shoal_control::Autopilot`).
+    Autopilot(Box<Autopilot>),
+    /// A thrust programme in time; targets and readings are ignored.
+    OpenLoop(OpenLoopProgram),
+}
+
 /// See the module docs.
 #[derive(Debug, Clone)]
 pub struct ControlStack {
-    autopilot: Autopilot,
+    law: Law,
     /// `None` for an ideal wrench actuator.
     thrusters: Option<ThrusterSet>,
     held: Held,
@@ -104,20 +145,33 @@ pub struct ControlStack {
 impl ControlStack {
     /// `thrusters` is `None` for an ideal wrench actuator (the paper's simulations).
     pub fn new(autopilot: Autopilot, thrusters: Option<ThrusterSet>) -> Self {
+        Self::with_law(Law::Autopilot(Box::new(autopilot)), thrusters)
+    }
+
+    /// A stack that plays `program` (the tank's open-loop experiments).
+    pub fn open_loop(program: OpenLoopProgram, thrusters: Option<ThrusterSet>) -> Self {
+        Self::with_law(Law::OpenLoop(program), thrusters)
+    }
+
+    fn with_law(law: Law, thrusters: Option<ThrusterSet>) -> Self {
         Self {
-            autopilot,
+            law,
             thrusters,
             held: Held::default(),
             fault: None,
         }
     }
 
+    /// The tracked axes: the autopilot's mode; an open-loop programme reports depth and yaw.
     pub fn mode(&self) -> TrackingMode {
-        self.autopilot.config().mode
+        match &self.law {
+            Law::Autopilot(a) => a.config().mode,
+            Law::OpenLoop(_) => TrackingMode::DepthYaw,
+        }
     }
 
-    pub fn period_s(&self) -> f64 {
-        self.autopilot.config().period_s
+    pub fn is_open_loop(&self) -> bool {
+        matches!(self.law, Law::OpenLoop(_))
     }
 
     pub fn thruster_count(&self) -> usize {
@@ -172,10 +226,18 @@ impl ControlStack {
             return self.zero();
         }
         let mut out = self.zero();
-        let Some(m) = self.measurement() else {
+        let measurement = self.measurement();
+        let autopilot = match &mut self.law {
+            Law::OpenLoop(program) => {
+                play(program, self.thrusters.as_ref(), t_s, &mut out);
+                return out;
+            }
+            Law::Autopilot(a) => a,
+        };
+        let Some(m) = measurement else {
             return out;
         };
-        let cmd = self.autopilot.step(t_s, &m, targets);
+        let cmd = autopilot.step(t_s, &m, targets);
         if let Some(f) = cmd.fault {
             self.fault = Some(format!("controller fault at t = {t_s:.2} s: {f}"));
             return self.zero();
@@ -184,13 +246,48 @@ impl ControlStack {
             Vector6::new(0.0, 0.0, m.depth_m, m.roll_rad, m.pitch_rad, m.yaw_rad)
         });
         allocate(self.thrusters.as_ref(), &cmd.wrench_body, &mut out);
-        self.autopilot.report_applied(&out.achieved_body);
+        autopilot.report_applied(&out.achieved_body);
         for (o, s) in out.saturated.iter_mut().zip(cmd.saturated) {
             *o |= s;
         }
         out.estimate = estimate;
         out.rate = cmd.rate;
         out
+    }
+}
+
+/// The open-loop programme's command at `t_s` (the last step that has begun): a thrust per
+/// thruster is saturated at each thruster's limits, a wrench is allocated. Before the first
+/// step, or a thrust list on an ideal wrench actuator: zero.
+fn play(program: &OpenLoopProgram, thrusters: Option<&ThrusterSet>, t_s: f64, out: &mut Output) {
+    let Some(step) = program.steps.iter().rev().find(|s| s.t_s <= t_s + 1e-9) else {
+        return;
+    };
+    match (&step.thrust_n, &step.wrench) {
+        (Some(f), _) => {
+            let Some(set) = thrusters else { return };
+            let mut saturated = [false; 6];
+            let limited: Vec<f64> = f
+                .iter()
+                .zip(&set.thrusters)
+                .map(|(&x, t)| {
+                    let y = t.saturate(x);
+                    if y != x {
+                        let col = t.wrench_column();
+                        for (i, s) in saturated.iter_mut().enumerate() {
+                            *s |= col[i].abs() > 1e-9;
+                        }
+                    }
+                    y
+                })
+                .collect();
+            out.wrench_body = set.wrench(&DVector::from_vec(f.clone()));
+            out.achieved_body = set.wrench(&DVector::from_vec(limited.clone()));
+            out.thrust_n = limited;
+            out.saturated = saturated;
+        }
+        (None, Some(w)) => allocate(thrusters, &Vector6::from(*w), out),
+        (None, None) => {}
     }
 }
 

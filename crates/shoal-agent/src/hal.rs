@@ -1,17 +1,16 @@
 //! The hardware abstraction: where samples come from and where thrust goes.
 //!
 //! [`Hardware`] is all the agent's shell needs of a vehicle. The tank link over Zenoh
-//! ([`shoal_link::TankLink`]) is one implementation; a real vehicle's drivers (a pressure
-//! sensor and AHRS on a serial line, ESCs on PWM) would be another, and the tests use an
-//! in-memory one. The agent's logic does not know which it drives.
+//! (`shoal_link::TankLink`) is one implementation; a real vehicle's drivers would be another,
+//! and the tests use an in-memory one. The agent's logic does not know which it drives. The
+//! trait names no async runtime: a backend brings its own I/O, the shell
+//! (`shoal_link::AgentNode`) polls it.
 
 use std::future::Future;
 
-use shoal_link::{ControlReport, TankLink};
 use shoal_msgs::SensorSample;
 
 use crate::agent::Step;
-use crate::control::Output;
 
 /// A hardware failure, in words a person can act on.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -32,29 +31,12 @@ pub trait Hardware: Send {
     fn actuate(&mut self, step: &Step) -> impl Future<Output = Result<(), HalError>> + Send;
 }
 
-/// The control report of a step's output (the tank link's attachment).
-pub fn report(o: &Output) -> ControlReport {
-    let a = |v: &nalgebra::Vector6<f64>| std::array::from_fn(|i| v[i]);
-    ControlReport {
-        wrench_body: a(&o.wrench_body),
-        achieved_body: a(&o.achieved_body),
-        saturated: o.saturated,
-        estimate: a(&o.estimate),
-        rate: a(&o.rate),
-        fault: o.fault.clone(),
-    }
-}
-
-impl Hardware for TankLink {
-    async fn next_sample(&mut self) -> Result<Option<SensorSample>, HalError> {
-        TankLink::next_sample(self)
-            .await
-            .map_err(|e| HalError(e.to_string()))
-    }
-
-    async fn actuate(&mut self, step: &Step) -> Result<(), HalError> {
-        self.send(&step.command, Some(&report(&step.output)))
-            .await
-            .map_err(|e| HalError(e.to_string()))
-    }
+/// What clocks the control loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Timing {
+    /// One control step per sensor sample, for the sample's tick (the tank is the clock).
+    Lockstep,
+    /// One control step per period of the agent's own timer; fleet time is Unix time.
+    RealTime,
 }

@@ -24,14 +24,15 @@ pub mod agent;
 pub mod control;
 pub mod error;
 pub mod failsafe;
+pub mod file;
 pub mod hal;
 pub mod mission;
-pub mod node;
 pub mod path;
+pub mod setup;
 
 pub use agent::{Agent, Step};
-pub use control::{ControlStack, Output};
-pub use node::{Node, NodeConfig, NodeReport, Stop, Timing};
+pub use control::{ControlStack, OpenLoopProgram, Output};
+pub use hal::{HalError, Hardware, Timing};
 
 pub use error::Error;
 pub use failsafe::{

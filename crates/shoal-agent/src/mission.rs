@@ -19,7 +19,7 @@ use shoal_control::{RefSample, ReferenceSet, Targets};
 
 use crate::error::{Error, check_positive};
 use crate::failsafe::Geofence;
-use crate::path::{Bounds, bounds, eta_index, to_control};
+use crate::path::{Bounds, bounds, to_control};
 
 /// What a vehicle can follow (a `[mission]` table of the agent's configuration).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -308,7 +308,7 @@ impl Mission {
         let mut e = PathErrors::default();
         let targets = self.targets(now_s);
         for &axis in &self.axes {
-            let target = targets.axes[eta_index(axis)];
+            let target = targets.axes[axis.index()];
             let actual = match axis {
                 Axis::X => pose.north_m,
                 Axis::Y => pose.east_m,
@@ -637,7 +637,7 @@ mod tests {
             10.0,
         )
         .unwrap();
-        let z = |t| m.targets(t).axes[eta_index(Axis::Z)];
+        let z = |t| m.targets(t).axes[Axis::Z.index()];
         assert_eq!(z(5.0), RefSample::hold(0.0));
         let mid = z(40.0);
         assert!((mid.value - 2.0).abs() < 1e-12 && (mid.rate - 1.0 / 15.0).abs() < 1e-15);

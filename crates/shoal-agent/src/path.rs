@@ -1,10 +1,14 @@
-//! Wire references ([`shoal_msgs::Reference`]) into what the controllers track
-//! ([`shoal_control::Reference`]), and the bounds of a reference over a path's duration.
+//! The domain ↔ wire boundary of paths: what the controllers track
+//! ([`shoal_control::Reference`], [`ReferenceSet`]) to and from the wire
+//! ([`shoal_msgs::Reference`], [`PathAxes`]), and the bounds of a reference over a path's
+//! duration.
 //!
-//! The wire form mirrors shoal-control's enum variant for variant, so the conversion is 1:1;
-//! a test below checks that the two JSON forms are interchangeable.
+//! The wire form mirrors shoal-control's enum variant for variant, so the conversion is 1:1
+//! and bit-exact both ways; a test below checks that the two JSON forms are interchangeable.
 
-use shoal_control::reference::{ReferenceError, Spline, SplineBoundary as CtrlBoundary};
+use shoal_control::reference::{
+    ReferenceError, Spline, SplineBoundary as CtrlBoundary, SplineSpec,
+};
 use shoal_control::{Reference as CtrlRef, ReferenceSet};
 use shoal_msgs::{Axis, PathAxes, Reference as WireRef, SplineBoundary};
 
@@ -56,15 +60,55 @@ pub fn to_reference_set(axes: &PathAxes) -> Result<ReferenceSet, (Axis, Referenc
     })
 }
 
-/// Index of an axis in η = (x, y, z, φ, θ, ψ) (and in [`shoal_control::Targets::axes`]).
-pub fn eta_index(axis: Axis) -> usize {
-    match axis {
-        Axis::X => 0,
-        Axis::Y => 1,
-        Axis::Z => 2,
-        Axis::Roll => 3,
-        Axis::Pitch => 4,
-        Axis::Yaw => 5,
+/// The wire form of a controller reference (the same numbers). A spline's knots go out as
+/// they are; only its computed curvatures stay behind.
+pub fn to_wire(r: &CtrlRef) -> WireRef {
+    match r {
+        CtrlRef::Constant { value } => WireRef::Constant { value: *value },
+        CtrlRef::Ramp {
+            value_at_zero,
+            slope_per_s,
+        } => WireRef::Ramp {
+            value_at_zero: *value_at_zero,
+            slope_per_s: *slope_per_s,
+        },
+        CtrlRef::Sine {
+            offset,
+            amplitude,
+            period_s,
+            phase_rad,
+        } => WireRef::Sine {
+            offset: *offset,
+            amplitude: *amplitude,
+            period_s: *period_s,
+            phase_rad: *phase_rad,
+        },
+        CtrlRef::PiecewiseLinear { knots } => WireRef::PiecewiseLinear {
+            knots: knots.clone(),
+        },
+        CtrlRef::Spline(s) => {
+            let spec = SplineSpec::from(s.clone());
+            WireRef::Spline {
+                knots: spec.knots,
+                boundary: match spec.boundary {
+                    CtrlBoundary::Clamped => SplineBoundary::Clamped,
+                    CtrlBoundary::Natural => SplineBoundary::Natural,
+                },
+            }
+        }
+    }
+}
+
+/// The wire axes of a reference set.
+pub fn to_path_axes(set: &ReferenceSet) -> PathAxes {
+    let w = |r: &Option<CtrlRef>| r.as_ref().map(to_wire);
+    PathAxes {
+        x: w(&set.x),
+        y: w(&set.y),
+        z: w(&set.z),
+        roll: w(&set.roll),
+        pitch: w(&set.pitch),
+        yaw: w(&set.yaw),
     }
 }
 
@@ -199,8 +243,8 @@ mod tests {
         };
         let set = to_reference_set(&axes).unwrap();
         let t = set.sample(0.0);
-        assert_eq!(t.axes[eta_index(Axis::Z)].value, 2.0);
-        assert_eq!(t.axes[eta_index(Axis::Yaw)].value, 1.0);
+        assert_eq!(t.axes[Axis::Z.index()].value, 2.0);
+        assert_eq!(t.axes[Axis::Yaw.index()].value, 1.0);
         assert!(set.x.is_none());
     }
 

@@ -50,7 +50,11 @@ pub enum TransportArg {
 
 pub fn run(args: &RunArgs) -> CommandResult {
     let scenario = Scenario::load(&args.scenario)?;
-    let mut run = Run::new(&scenario, args.seed)?.with_trace(args.out.is_some());
+    let mut run = match args.transport {
+        TransportArg::Direct => Run::new(&scenario, args.seed)?,
+        TransportArg::Zenoh => Run::world(&scenario, args.seed)?,
+    }
+    .with_trace(args.out.is_some());
     let bar = if !args.json && std::io::stderr().is_terminal() {
         let bar = ProgressBar::with_draw_target(Some(run.n_ticks), ProgressDrawTarget::stderr());
         bar.set_style(
@@ -76,7 +80,7 @@ pub fn run(args: &RunArgs) -> CommandResult {
             Transport::Direct
         }
         TransportArg::Zenoh => {
-            // The tank, the agents (and, once it exists, the shore) over Zenoh: see tank.rs.
+            // The tank, the agents and a shore over Zenoh (shoal_sim::fleet).
             let rt = tokio::runtime::Builder::new_multi_thread()
                 .worker_threads(2)
                 .enable_all()
@@ -90,16 +94,11 @@ pub fn run(args: &RunArgs) -> CommandResult {
                 }
                 None => std::env::temp_dir().join(format!("shoal-run-{}.mcap", std::process::id())),
             };
-            let zrun = rt.block_on(crate::tank::run_in_process(
-                &scenario,
-                run,
-                &record,
-                |tick| {
-                    if tick % 16 == 0 {
-                        bar.set_position(tick);
-                    }
-                },
-            ));
+            let zrun = rt.block_on(shoal_sim::run_in_process(&scenario, run, &record, |tick| {
+                if tick % 16 == 0 {
+                    bar.set_position(tick);
+                }
+            }));
             if args.out.is_none() {
                 let _ = std::fs::remove_file(&record);
             }
@@ -178,7 +177,7 @@ pub(crate) fn print_table(s: &RunSummary) {
                 "{:<24} {:<10} {:<6} {:>7.4} {:<3}{:>10.3} {:>10.4} {:>12.1} {:>10.2}",
                 v.id,
                 v.controller.as_str(),
-                axis.as_str(),
+                axis.name(),
                 m.rmse,
                 m.unit.as_str(),
                 m.iae,

@@ -144,13 +144,18 @@ fn tank_and_agent_processes_match_the_direct_run() {
                  scouting: {{ multicast: {{ enabled: false }} }} }}"#
         ),
     );
-    let agent_file = tmp.join("agent.toml");
-    write(
-        &agent_file,
-        "fleet = \"procs\"\nscenario = \"yaw-short.toml\"\ntiming = \"lockstep\"\nhardware = \"tank\"\n\
-         [failsafe]\nsensor_timeout_s = 1e9\nmax_depth_m = 1e9\n\
-         [mission]\nmax_depth_m = 100.0\nmax_rate_rad_s = 10.0\n",
-    );
+    // The agents' files, as the tank derives them from the scenario.
+    let agents_dir = tmp.join("agents");
+    let out = shoal(&[
+        "tank",
+        "--scenario",
+        scen.to_str().unwrap(),
+        "--fleet",
+        "procs",
+        "--write-agent-files",
+        agents_dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
     let bin = env!("CARGO_BIN_EXE_shoal");
     let tank = Command::new(bin)
         .args([
@@ -177,10 +182,8 @@ fn tank_and_agent_processes_match_the_direct_run() {
             Command::new(bin)
                 .args([
                     "agent",
-                    "--vehicle",
-                    id,
                     "--config",
-                    agent_file.to_str().unwrap(),
+                    agents_dir.join(format!("{id}.toml")).to_str().unwrap(),
                 ])
                 .args(["--zenoh-config", client.to_str().unwrap()])
                 .stdout(Stdio::null())
@@ -211,33 +214,77 @@ fn tank_and_agent_processes_match_the_direct_run() {
 fn an_agent_file_with_a_typo_names_the_file_line_and_field() {
     let tmp = std::env::temp_dir().join(format!("shoal-agentfile-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).unwrap();
+    let good = std::fs::read_to_string(root().join("deploy/agents/lirmia-gsta.toml")).unwrap();
     let f = tmp.join("bad.toml");
-    write(
-        &f,
-        "fleet = \"f\"\nscenario = \"x.toml\"\ntiming = \"lockstep\"\nhardware = \"tank\"\n[failsafe]\nlink_timeout = 5.0\n",
-    );
-    let out = shoal(&["agent", "--vehicle", "v", "--config", f.to_str().unwrap()]);
+    let typo = good.replace("link_timeout_s = 5.0", "link_timeout = 5.0");
+    assert_ne!(typo, good);
+    write(&f, &typo);
+    let line = typo
+        .lines()
+        .position(|l| l.starts_with("link_timeout ="))
+        .unwrap()
+        + 1;
+    let out = shoal(&["agent", "--config", f.to_str().unwrap()]);
     assert!(!out.status.success());
     let err = text(&out.stderr);
     assert!(
-        err.contains("bad.toml") && err.contains("line 6") && err.contains("link_timeout"),
+        err.contains("bad.toml")
+            && err.contains(&format!("line {line}"))
+            && err.contains("link_timeout"),
         "{err}"
     );
     // A value out of range: found after parsing, located all the same.
     let g = tmp.join("negative.toml");
-    write(
-        &g,
-        "fleet = \"f\"\nscenario = \"x.toml\"\ntiming = \"lockstep\"\nhardware = \"tank\"\nstate_period_s = -1.0\n",
-    );
-    let out = shoal(&["agent", "--vehicle", "v", "--config", g.to_str().unwrap()]);
+    let negative = good.replace("state_period_s = 0.18", "state_period_s = -1.0");
+    assert_ne!(negative, good);
+    write(&g, &negative);
+    let line = negative
+        .lines()
+        .position(|l| l.starts_with("state_period_s"))
+        .unwrap()
+        + 1;
+    let out = shoal(&["agent", "--config", g.to_str().unwrap()]);
     assert!(!out.status.success());
     let err = text(&out.stderr);
     assert!(
         err.contains("negative.toml")
-            && err.contains("line 5")
+            && err.contains(&format!("line {line}"))
             && err.contains("state_period_s")
             && err.contains("got -1"),
         "{err}"
     );
     let _ = std::fs::remove_dir_all(&tmp);
+}
+
+#[test]
+fn print_config_shows_every_setting_of_a_deployable_agent_file() {
+    let f = root().join("deploy/agents/lirmia-gsta.toml");
+    let out = shoal(&[
+        "agent",
+        "--config",
+        f.to_str().unwrap(),
+        "--vehicle",
+        "auv7",
+        "--print-config",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let printed = text(&out.stdout);
+    for key in [
+        "vehicle = \"auv7\"",
+        "controller = \"gsta\"",
+        "preset = \"paper-table2\"",
+        "[failsafe]",
+        "link_timeout_s = 5.0",
+        "[mission]",
+        "kind = \"tank\"",
+    ] {
+        assert!(printed.contains(key), "`{key}` missing from:\n{printed}");
+    }
+    // What it prints is itself a valid agent file with the same settings.
+    let tmp = std::env::temp_dir().join(format!("shoal-printed-{}.toml", std::process::id()));
+    write(&tmp, &printed);
+    let again = shoal(&["agent", "--config", tmp.to_str().unwrap(), "--print-config"]);
+    assert!(again.status.success(), "{}", text(&again.stderr));
+    assert_eq!(text(&again.stdout), printed);
+    let _ = std::fs::remove_file(&tmp);
 }

@@ -527,14 +527,17 @@ pub fn paper_orientation_sines() -> [Reference; 3] {
     })
 }
 
-/// Axis indices in η = (x, y, z, φ, θ, ψ).
+/// Axis indices in η = (x, y, z, φ, θ, ψ): [`shoal_msgs::Axis::index`] as constants, for
+/// indexing η, ν and τ in the laws.
 pub mod axis {
-    pub const X: usize = 0;
-    pub const Y: usize = 1;
-    pub const Z: usize = 2;
-    pub const ROLL: usize = 3;
-    pub const PITCH: usize = 4;
-    pub const YAW: usize = 5;
+    use shoal_msgs::Axis;
+
+    pub const X: usize = Axis::X.index();
+    pub const Y: usize = Axis::Y.index();
+    pub const Z: usize = Axis::Z.index();
+    pub const ROLL: usize = Axis::Roll.index();
+    pub const PITCH: usize = Axis::Pitch.index();
+    pub const YAW: usize = Axis::Yaw.index();
     /// Axes 3..6 are angles (errors wrap).
     pub const fn is_angle(i: usize) -> bool {
         i >= 3

@@ -19,6 +19,6 @@ pub use integrate::{State, derivative, rk4_step};
 pub use kinematics::{GimbalLock, Kinematics, wrap_angle};
 pub use model::{BodyTerms, DriftTerms, EarthFrame, Environment, Vehicle, m2c, restoring_forces};
 pub use params::{BUILTIN_IDS, ParamsError, VehicleParams};
-pub use thrusters::{Allocation, ThrustCurve, Thruster, ThrusterSet};
+pub use thrusters::{Actuator, Allocation, ThrustCurve, Thruster, ThrusterSet};
 
 pub use nalgebra;

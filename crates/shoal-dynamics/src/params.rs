@@ -151,6 +151,21 @@ impl VehicleParams {
         Self::from_toml_str(text, file)
     }
 
+    /// What a scenario's or an agent file's `model` names: a built-in id, or a parameter
+    /// file (`*.toml` or a path with `/`) relative to `base`.
+    pub fn by_name_or_file(model: &str, base: &Path) -> Result<Self, String> {
+        if BUILTIN_IDS.contains(&model) {
+            return Self::builtin(model).map_err(|e| e.to_string());
+        }
+        if !(model.ends_with(".toml") || model.contains('/')) {
+            return Err(format!(
+                "unknown vehicle `{model}`: expected one of {} or a parameter file (*.toml)",
+                BUILTIN_IDS.join(", ")
+            ));
+        }
+        Self::load(&base.join(model)).map_err(|e| e.to_string())
+    }
+
     /// Loads and validates a parameter file.
     pub fn load(path: &Path) -> Result<Self, ParamsError> {
         let file = path.display().to_string();

@@ -5,6 +5,22 @@ use nalgebra::{DMatrix, DVector, Vector3, Vector6};
 
 use crate::params::{STANDARD_GRAVITY_M_S2, ThrustCurveParams, ThrusterParams};
 
+/// How a vehicle is driven: the same for the tank that simulates it and the agent that
+/// steers it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Actuator {
+    /// The vehicle's own thrusters (`params.thrusters`): commands in N per thruster, saturated
+    /// to each thruster's limits and passed through its first-order motor lag every substep.
+    /// A thruster above the surface gives no thrust.
+    #[default]
+    Thrusters,
+    /// An ideal, unsaturated, lag-free body wrench τ (the paper's 6-DOF simulations). It is
+    /// scaled by the submerged fraction of the hull, so that it cannot lift a vehicle out of
+    /// the water.
+    IdealWrench,
+}
+
 /// One thruster, in SI.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Thruster {

@@ -10,19 +10,17 @@
 //!   waits for matching subscribers and liveliness tokens.
 //! - [`lockstep`]: the tank link, both ends: [`TankServer`] (the lockstep time master over a
 //!   [`World`]) and [`TankLink`] (an agent's sensors in, thrust out).
-//! - [`report`]: [`ControlReport`], the attachment of a thrust command that lets the tank
-//!   measure what the control law asked for.
 //!
 //! Every wait is bounded and fails with an error that says what it waited for.
 
+pub mod agent_node;
 pub mod error;
 pub mod lockstep;
-pub mod report;
 pub mod session;
 pub mod typed;
 
+pub use agent_node::{AgentNode, NodeConfig, NodeReport, Stop};
 pub use error::LinkError;
 pub use lockstep::{Pace, Received, TankLink, TankOptions, TankServer, TankStats, World};
-pub use report::ControlReport;
 pub use typed::{Outbox, Qos, key_and_payload, wait_alive};
 pub use zenoh;

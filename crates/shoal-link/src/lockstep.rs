@@ -26,8 +26,8 @@ use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use shoal_msgs::{
-    Clock, FleetId, Inbox, Key, NodeId, SensorSample, TANK, TankTopic, ThrustCommand, VehicleId,
-    VehicleTopic, keys,
+    Clock, ControlReport, FleetId, Inbox, Key, NodeId, SensorSample, TANK, TankTopic,
+    ThrustCommand, VehicleId, VehicleTopic, keys,
 };
 use zenoh::Session;
 use zenoh::handlers::FifoChannelHandler;
@@ -35,7 +35,6 @@ use zenoh::pubsub::Subscriber;
 use zenoh::sample::Sample;
 
 use crate::error::LinkError;
-use crate::report::ControlReport;
 use crate::typed::{Outbox, Qos, key_and_payload, wait_alive};
 
 /// A command as the tank received it.
@@ -398,5 +397,22 @@ impl TankLink {
             .put_with(command.t_s, command, report.map(ControlReport::encode))
             .await?;
         Ok(())
+    }
+}
+
+impl shoal_agent::hal::Hardware for TankLink {
+    async fn next_sample(&mut self) -> Result<Option<SensorSample>, shoal_agent::hal::HalError> {
+        TankLink::next_sample(self)
+            .await
+            .map_err(|e| shoal_agent::hal::HalError(e.to_string()))
+    }
+
+    async fn actuate(
+        &mut self,
+        step: &shoal_agent::Step,
+    ) -> Result<(), shoal_agent::hal::HalError> {
+        self.send(&step.command, Some(&step.output.report()))
+            .await
+            .map_err(|e| shoal_agent::hal::HalError(e.to_string()))
     }
 }

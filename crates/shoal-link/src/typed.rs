@@ -77,7 +77,7 @@ impl<M: Message> Outbox<M> {
         self.put_with(t_s, body, None).await
     }
 
-    /// As [`Outbox::put`], with a Zenoh attachment (e.g. a [`crate::ControlReport`]).
+    /// As [`Outbox::put`], with a Zenoh attachment (e.g. a [`shoal_msgs::ControlReport`]).
     pub async fn put_with(
         &mut self,
         t_s: f64,

@@ -6,7 +6,8 @@ use std::time::Duration;
 use shoal_link::session::{
     CLOSE_TIMEOUT, OPEN_TIMEOUT, close, loopback_client, open, open_loopback_router,
 };
-use shoal_link::{ControlReport, Received, TankLink, TankOptions, TankServer, World};
+use shoal_link::{Received, TankLink, TankOptions, TankServer, World};
+use shoal_msgs::ControlReport;
 use shoal_msgs::{Actuation, FleetId, Key, SensorSample, ThrustCommand, VehicleId, VehicleTopic};
 
 /// A world of `n` "vehicles" whose sample carries the tick in `depth_m` and that records what

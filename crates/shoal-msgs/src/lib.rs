@@ -34,6 +34,7 @@ pub mod inbox;
 pub mod keys;
 pub mod messages;
 pub mod reference;
+pub mod report;
 pub mod validate;
 
 pub use envelope::{
@@ -46,4 +47,5 @@ pub use inbox::{Freshness, Inbox, SequenceGuard};
 pub use keys::{Key, ShoreTopic, TankTopic, VehicleTopic};
 pub use messages::*;
 pub use reference::{Axis, PathAxes, Reference, SplineBoundary};
+pub use report::ControlReport;
 pub use validate::{At, Validate, Violation};

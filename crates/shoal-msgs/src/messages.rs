@@ -195,6 +195,55 @@ pub struct SensorSample {
     pub velocity_body_m_s: Option<[f64; 3]>,
 }
 
+impl SensorSample {
+    /// An empty sample of tick `tick` at `t_s` (no channel has a new reading).
+    pub fn empty(tick: u64, t_s: f64) -> Self {
+        Self {
+            tick,
+            t_s,
+            depth_m: None,
+            roll_rad: None,
+            pitch_rad: None,
+            yaw_rad: None,
+            roll_rate_rad_s: None,
+            pitch_rate_rad_s: None,
+            yaw_rate_rad_s: None,
+            position_ned_m: None,
+            velocity_body_m_s: None,
+        }
+    }
+
+    /// True when no field carries a reading.
+    pub fn is_empty(&self) -> bool {
+        let Self {
+            tick: _,
+            t_s: _,
+            depth_m,
+            roll_rad,
+            pitch_rad,
+            yaw_rad,
+            roll_rate_rad_s,
+            pitch_rate_rad_s,
+            yaw_rate_rad_s,
+            position_ned_m,
+            velocity_body_m_s,
+        } = self;
+        [
+            depth_m,
+            roll_rad,
+            pitch_rad,
+            yaw_rad,
+            roll_rate_rad_s,
+            pitch_rate_rad_s,
+            yaw_rate_rad_s,
+        ]
+        .iter()
+        .all(|x| x.is_none())
+            && position_ned_m.is_none()
+            && velocity_body_m_s.is_none()
+    }
+}
+
 /// An ideal body-frame wrench (the paper's simulations apply τ directly).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -49,6 +49,12 @@ impl Axis {
         Axis::Yaw,
     ];
 
+    /// Index into η = (x, y, z, φ, θ, ψ), ν and the wrench τ (and `shoal_control`'s
+    /// `reference::axis` constants).
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
     /// The wire name (`"z"`, `"yaw"`, ...).
     pub fn name(self) -> &'static str {
         match self {

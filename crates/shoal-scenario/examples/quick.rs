@@ -17,7 +17,7 @@ fn main() {
             println!(
                 "{:<22} {:<6} rmse {:>9.4} {:<3} max {:>9.4} sat {:>6.2} s chat {:>9.1}",
                 v.id,
-                a.as_str(),
+                a.name(),
                 m.rmse,
                 m.unit.as_str(),
                 m.max_abs,

@@ -6,10 +6,11 @@
 //!   validates, with errors that name the file, the line and the field path.
 //! - [`runner`]: the direct-transport lockstep loop, a sans-I/O [`runner::Run`] value stepped
 //!   one control tick at a time (sensor samples out, commands in, physics to the next tick).
-//! - [`summary`]: the run summary, the shape of `shared/contracts/run-summary.schema.json`.
+//! - [`summary`]: the run summary, the shape of `docs/contracts/run-summary.schema.json`.
 //! - [`output`]: CSV trajectories, PNG plots in the style of the paper's figures, `report.md`.
 //! - [`paper`]: the paper's published RMSE tables.
 
+pub mod agents;
 pub mod error;
 pub mod gains;
 pub mod load;
@@ -20,7 +21,8 @@ pub mod spec;
 pub mod summary;
 pub mod validate;
 
+pub use agents::{Lane, sim_failsafe, sim_mission};
 pub use error::ScenarioError;
 pub use load::{Problem, Scenario};
-pub use spec::{Axis, ControllerKind, ScenarioSpec};
+pub use spec::{Axis, Controller, ScenarioSpec};
 pub use summary::RunSummary;

@@ -3,10 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
-use shoal_dynamics::{BUILTIN_IDS, VehicleParams};
+use shoal_dynamics::VehicleParams;
 
 use crate::error::ScenarioError;
-use crate::spec::{ControllerKind, ScenarioSpec};
+use crate::spec::{Controller, ScenarioSpec};
 use crate::validate;
 
 /// A validated scenario, with its vehicle models loaded.
@@ -67,7 +67,7 @@ impl Scenario {
         let mut models = Vec::with_capacity(spec.vehicles.len());
         for (i, v) in spec.vehicles.iter().enumerate() {
             let field = format!("vehicles[{i}].model");
-            let params = load_model(&v.model, base).map_err(|message| {
+            let params = VehicleParams::by_name_or_file(&v.model, base).map_err(|message| {
                 invalid(Problem {
                     field: field.clone(),
                     message,
@@ -85,7 +85,7 @@ impl Scenario {
 
     /// The vehicle ids of one controller's world: `<id>-<controller>` when the scenario compares
     /// several controllers, `<id>` otherwise.
-    pub fn vehicle_id(&self, vehicle: usize, controller: ControllerKind) -> String {
+    pub fn vehicle_id(&self, vehicle: usize, controller: Controller) -> String {
         let id = &self.spec.vehicles[vehicle].id;
         if self.spec.controllers.len() > 1 {
             format!("{id}-{controller}")
@@ -93,18 +93,4 @@ impl Scenario {
             id.clone()
         }
     }
-}
-
-fn load_model(model: &str, base: &Path) -> Result<VehicleParams, String> {
-    if BUILTIN_IDS.contains(&model) {
-        return VehicleParams::builtin(model).map_err(|e| e.to_string());
-    }
-    if !(model.ends_with(".toml") || model.contains('/')) {
-        return Err(format!(
-            "unknown vehicle `{model}`: expected one of {} or a parameter file (*.toml)",
-            BUILTIN_IDS.join(", ")
-        ));
-    }
-    let path = base.join(model);
-    VehicleParams::load(&path).map_err(|e| e.to_string())
 }

@@ -1,6 +1,6 @@
 //! The paper's published results (real vehicle, LIRMIA III), for the report and the tests.
 
-use crate::spec::{Axis, ControllerKind, PaperExperiment};
+use crate::spec::{Axis, Controller, PaperExperiment};
 
 /// One RMSE the paper reports: experiment, table, axis, controller, value in report units.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -8,7 +8,7 @@ pub struct PaperRmse {
     pub experiment: PaperExperiment,
     pub table: &'static str,
     pub axis: Axis,
-    pub controller: ControllerKind,
+    pub controller: Controller,
     pub rmse: f64,
 }
 
@@ -16,7 +16,7 @@ const fn row(
     experiment: PaperExperiment,
     table: &'static str,
     axis: Axis,
-    controller: ControllerKind,
+    controller: Controller,
     rmse: f64,
 ) -> PaperRmse {
     PaperRmse {
@@ -28,7 +28,7 @@ const fn row(
     }
 }
 
-use ControllerKind::{Bbsc, Gsta};
+use Controller::{Bbsc, Gsta};
 use PaperExperiment::{BuoyancyFloats, DampingPlate, DepthSine, YawSine};
 
 /// Tables 3, 4 and 5 (RMSE; degrees for yaw, metres for depth).
@@ -48,11 +48,7 @@ pub const PAPER_RMSE: &[PaperRmse] = &[
 ];
 
 /// The paper's RMSE for one experiment, axis and controller, if it gives one.
-pub fn paper_rmse(
-    experiment: PaperExperiment,
-    axis: Axis,
-    controller: ControllerKind,
-) -> Option<f64> {
+pub fn paper_rmse(experiment: PaperExperiment, axis: Axis, controller: Controller) -> Option<f64> {
     PAPER_RMSE
         .iter()
         .find(|r| r.experiment == experiment && r.axis == axis && r.controller == controller)

@@ -1,11 +1,11 @@
 //! The run summary: what `shoal run --json` prints, in the shape of
-//! `shared/contracts/run-summary.schema.json`. Angles in degrees, distances in metres.
+//! `docs/contracts/run-summary.schema.json`. Angles in degrees, distances in metres.
 
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::spec::{Axis, ControllerKind, Unit};
+use crate::spec::{Axis, Controller, Unit};
 
 /// One run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -47,7 +47,7 @@ pub struct CollisionReport {
 pub struct VehicleSummary {
     pub id: String,
     pub model: String,
-    pub controller: ControllerKind,
+    pub controller: Controller,
     /// Ran to the end of the scenario.
     pub completed: bool,
     /// The failsafe the vehicle entered, if any.
@@ -87,7 +87,7 @@ impl RunSummary {
     }
 
     /// The vehicle run by `controller` (the first one, in a multi-vehicle world).
-    pub fn by_controller(&self, controller: ControllerKind) -> Option<&VehicleSummary> {
+    pub fn by_controller(&self, controller: Controller) -> Option<&VehicleSummary> {
         self.vehicles.iter().find(|v| v.controller == controller)
     }
 

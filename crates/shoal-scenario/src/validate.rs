@@ -9,7 +9,7 @@ use shoal_tank::Actuator;
 
 use crate::gains;
 use crate::load::Problem;
-use crate::spec::{Axis, ControllerKind, OpenLoopSpec, PathSpec, ScenarioSpec, Unit, VehicleSpec};
+use crate::spec::{Axis, Controller, OpenLoopProgram, PathSpec, ScenarioSpec, Unit, VehicleEntry};
 
 type Check = Result<(), Problem>;
 
@@ -144,7 +144,7 @@ pub fn scenario(s: &ScenarioSpec) -> Check {
     Ok(())
 }
 
-fn vehicle(i: usize, v: &VehicleSpec, s: &ScenarioSpec) -> Check {
+fn vehicle(i: usize, v: &VehicleEntry, s: &ScenarioSpec) -> Check {
     let f = |rest: &str| format!("vehicles[{i}].{rest}");
     all_finite(&f("initial.position_m"), &v.initial.position_m)?;
     all_finite(&f("initial.attitude_deg"), &v.initial.attitude_deg)?;
@@ -190,11 +190,11 @@ fn vehicle(i: usize, v: &VehicleSpec, s: &ScenarioSpec) -> Check {
             _ => Problem::new(f("sensors"), m),
         }
     })?;
-    let closed: Vec<ControllerKind> = s
+    let closed: Vec<Controller> = s
         .controllers
         .iter()
         .copied()
-        .filter(|c| *c != ControllerKind::OpenLoop)
+        .filter(|c| *c != Controller::OpenLoop)
         .collect();
     if !closed.is_empty() && v.path.is_empty() {
         return Err(Problem::new(
@@ -214,7 +214,7 @@ fn vehicle(i: usize, v: &VehicleSpec, s: &ScenarioSpec) -> Check {
             gains::check(&v.gains, *c, &axes).map_err(|p| Problem::new(f(&p.field), p.message))?;
         }
     }
-    if s.controllers.contains(&ControllerKind::OpenLoop) {
+    if s.controllers.contains(&Controller::OpenLoop) {
         match &v.open_loop {
             None => {
                 return Err(Problem::new(
@@ -228,7 +228,7 @@ fn vehicle(i: usize, v: &VehicleSpec, s: &ScenarioSpec) -> Check {
     Ok(())
 }
 
-fn names(cs: &[ControllerKind]) -> String {
+fn names(cs: &[Controller]) -> String {
     cs.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(", ")
 }
 
@@ -301,7 +301,7 @@ fn path(field: &str, axis: Axis, p: &PathSpec) -> Check {
     }
 }
 
-fn open_loop(field: &str, ol: &OpenLoopSpec) -> Check {
+fn open_loop(field: &str, ol: &OpenLoopProgram) -> Check {
     if ol.steps.is_empty() {
         return Err(Problem::new(
             format!("{field}.steps"),
@@ -338,13 +338,13 @@ fn open_loop(field: &str, ol: &OpenLoopSpec) -> Check {
 /// Checks that need the vehicle's parameters: actuated and measured axes, thruster counts.
 pub fn vehicle_against_model(
     i: usize,
-    v: &VehicleSpec,
+    v: &VehicleEntry,
     params: &VehicleParams,
     s: &ScenarioSpec,
 ) -> Check {
     let f = |rest: &str| format!("vehicles[{i}].{rest}");
     let thrusters = ThrusterSet::from_params(&params.thrusters);
-    let closed = s.controllers.iter().any(|c| *c != ControllerKind::OpenLoop);
+    let closed = s.controllers.iter().any(|c| *c != Controller::OpenLoop);
     if closed {
         for axis in v.path.keys() {
             if v.actuator == Actuator::Thrusters && !thrusters.actuated[axis.index()] {
@@ -399,14 +399,14 @@ pub fn vehicle_against_model(
 }
 
 /// The tracking mode the path implies: `z` and `yaw` (depth/yaw) or all six axes.
-pub fn mode(field: &str, v: &VehicleSpec) -> Result<shoal_control::TrackingMode, Problem> {
+pub fn mode(field: &str, v: &VehicleEntry) -> Result<shoal_control::TrackingMode, Problem> {
     let axes: Vec<Axis> = v.path.keys().copied().collect();
     if axes == [Axis::Z, Axis::Yaw] {
         Ok(shoal_control::TrackingMode::DepthYaw)
     } else if axes == Axis::ALL {
         Ok(shoal_control::TrackingMode::SixDof)
     } else {
-        let given: Vec<&str> = axes.iter().map(|a| a.as_str()).collect();
+        let given: Vec<&str> = axes.iter().map(|a| a.name()).collect();
         Err(Problem::new(
             field,
             format!(

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use shoal_scenario::runner::Run;
 use shoal_scenario::summary::Transport;
-use shoal_scenario::{ControllerKind, Scenario};
+use shoal_scenario::{Controller, Scenario};
 
 fn checks(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -43,7 +43,7 @@ fn vehicles_driven_at_each_other_collide_and_it_is_reported() {
         "hulls interpenetrate: x = {last_n} and {last_s}"
     );
     for v in &summary.vehicles {
-        assert_eq!(v.controller, ControllerKind::OpenLoop);
+        assert_eq!(v.controller, Controller::OpenLoop);
         assert!(v.axes.is_empty());
     }
 }

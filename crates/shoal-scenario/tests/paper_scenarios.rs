@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use shoal_scenario::paper::{PAPER_RMSE, paper_rmse};
 use shoal_scenario::runner::Run;
 use shoal_scenario::summary::{RunSummary, Transport};
-use shoal_scenario::{Axis, ControllerKind, Scenario};
+use shoal_scenario::{Axis, Controller, Scenario};
 
 fn scenario_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -103,11 +103,7 @@ fn depth_sine_beats_table3() {
 fn depth_profile_is_tracked() {
     let s = run("depth-profile", None);
     assert_stable(&s, lirmia_bound);
-    for c in [
-        ControllerKind::Gsta,
-        ControllerKind::Bbsc,
-        ControllerKind::Pid,
-    ] {
+    for c in [Controller::Gsta, Controller::Bbsc, Controller::Pid] {
         let z = s.by_controller(c).unwrap().axes[&Axis::Z];
         assert!(z.rmse < 0.1, "{c} depth RMSE {}", z.rmse);
     }
@@ -135,8 +131,8 @@ fn orientation_6dof_is_stable_and_gsta_rejects_the_pulse_best() {
     // The paper (Fig. 3): "the GSTA controller has a substantial advantage over the
     // Backstepping methodology when the system is under disturbances".
     for axis in [Axis::Roll, Axis::Pitch, Axis::Yaw] {
-        let g = s.by_controller(ControllerKind::Gsta).unwrap().axes[&axis].rmse;
-        let b = s.by_controller(ControllerKind::Bbsc).unwrap().axes[&axis].rmse;
+        let g = s.by_controller(Controller::Gsta).unwrap().axes[&axis].rmse;
+        let b = s.by_controller(Controller::Bbsc).unwrap().axes[&axis].rmse;
         assert!(g < b, "{axis}: GSTA {g} vs BBSC {b}");
     }
 }
@@ -145,7 +141,7 @@ fn orientation_6dof_is_stable_and_gsta_rejects_the_pulse_best() {
 fn spiral_6dof_is_tracked() {
     let s = run("spiral-6dof", None);
     assert_stable(&s, |a| if a.is_angle() { 45.0 } else { 1.0 });
-    for c in [ControllerKind::Gsta, ControllerKind::Bbsc] {
+    for c in [Controller::Gsta, Controller::Bbsc] {
         let v = s.by_controller(c).unwrap();
         for axis in [Axis::X, Axis::Y, Axis::Z] {
             assert!(v.axes[&axis].rmse < 0.05, "{c} {axis}: {:?}", v.axes[&axis]);
@@ -199,7 +195,7 @@ fn paper_table_lookup() {
         paper_rmse(
             shoal_scenario::spec::PaperExperiment::BuoyancyFloats,
             Axis::Z,
-            ControllerKind::Bbsc
+            Controller::Bbsc
         ),
         Some(0.2263)
     );

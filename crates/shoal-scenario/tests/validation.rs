@@ -33,10 +33,7 @@ fn err(text: &str) -> String {
 #[test]
 fn the_good_file_loads() {
     let s = Scenario::parse(GOOD, Path::new("scenarios/x.toml")).unwrap();
-    assert_eq!(
-        s.vehicle_id(0, shoal_scenario::ControllerKind::Bbsc),
-        "a-bbsc"
-    );
+    assert_eq!(s.vehicle_id(0, shoal_scenario::Controller::Bbsc), "a-bbsc");
 }
 
 #[test]

@@ -65,7 +65,7 @@ pub struct MissionSpec {
     pub monitor: MonitorSpec,
     #[serde(default)]
     pub deconfliction: DeconflictionSpec,
-    pub vehicles: Vec<VehicleSpec>,
+    pub vehicles: Vec<MissionVehicle>,
 }
 
 /// How long to wait for the vehicles (by their liveliness tokens).
@@ -172,7 +172,7 @@ impl Default for DeconflictionSpec {
 /// One vehicle of the mission.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct VehicleSpec {
+pub struct MissionVehicle {
     pub id: String,
     /// `[north, east]`, m: where the vehicle keeps station when its path does not drive x and y
     /// (LIRMIA III has no x-y control); deconfliction uses it. Without it, the shore assumes

@@ -611,7 +611,7 @@ impl Shore {
             let targets = active.references.sample(tau);
             let p = &state.pose;
             for &axis in &active.axes {
-                let i = axis_index(axis);
+                let i = axis.index();
                 let actual = match axis {
                     Axis::X => p.north_m,
                     Axis::Y => p.east_m,
@@ -1219,9 +1219,9 @@ impl Shore {
                     .map(|s| {
                         Axis::ALL
                             .into_iter()
-                            .filter(|&a| s.stats[axis_index(a)].n > 0)
+                            .filter(|&a| s.stats[a.index()].n > 0)
                             .map(|axis| {
-                                let st = s.stats[axis_index(axis)];
+                                let st = s.stats[axis.index()];
                                 AxisError {
                                     axis,
                                     rms: (st.sum_sq / st.n as f64).sqrt(),
@@ -1255,10 +1255,6 @@ impl Shore {
             bad_messages: self.bad_messages,
         }
     }
-}
-
-fn axis_index(axis: Axis) -> usize {
-    shoal_agent::path::eta_index(axis)
 }
 
 fn axes_of(axes: &PathAxes) -> Vec<Axis> {

@@ -20,8 +20,8 @@
 //! let mut tank = Tank::new(TankConfig::new([10.0, 6.0], 3.0))?;
 //! let lirmia = Vehicle::builtin("lirmia3")?;
 //! let v = tank.add_vehicle(VehicleSpec::new("lirmia", lirmia, Vector6::new(0.0, 0.0, 1.5, 0.0, 0.0, 0.0)))?;
-//! for _ in 0..10 {
-//!     let sample = tank.sense(v);           // what the controller sees
+//! for tick in 0..10 {
+//!     let sample = tank.sense(v, tick, tank.time_s()); // what the controller sees
 //!     let _yaw = sample.and_then(|s| s.yaw_rad);
 //!     tank.set_thrust(v, &[2.0, 2.0, 5.0, 4.0])?; // N per thruster
 //!     tank.step(0.18)?;                      // the paper's control period, 18 substeps
@@ -112,4 +112,5 @@ mod tank;
 pub use config::{Coupling, TankConfig};
 pub use disturbance::{Disturbance, Dof, Effect};
 pub use sensors::{ChannelConfig, SensorConfig, SensorSample};
-pub use tank::{Actuator, CollisionEvent, Tank, TankError, TankStats, VehicleIndex, VehicleSpec};
+pub use shoal_dynamics::Actuator;
+pub use tank::{CollisionEvent, Tank, TankError, TankStats, VehicleIndex, VehicleSpec};

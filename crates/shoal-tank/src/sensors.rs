@@ -28,6 +28,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
+pub use shoal_msgs::SensorSample;
 use std::f64::consts::PI;
 
 use shoal_dynamics::{State, wrap_angle};
@@ -219,34 +220,6 @@ impl Channel {
     ];
 }
 
-/// One poll of a vehicle's sensors. A field is `None` when its channel is disabled, not due
-/// since its last reading, or dropped out.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct SensorSample {
-    /// Sim time of the readings, s.
-    pub t_s: f64,
-    pub yaw_rad: Option<f64>,
-    pub yaw_rate_rad_s: Option<f64>,
-    /// (φ, θ).
-    pub roll_pitch_rad: Option<[f64; 2]>,
-    pub depth_m: Option<f64>,
-    pub position_ned_m: Option<[f64; 3]>,
-    /// ν = (u, v, w, p, q, r).
-    pub velocity_body: Option<[f64; 6]>,
-}
-
-impl SensorSample {
-    /// True when no field carries a reading.
-    pub fn is_empty(&self) -> bool {
-        self.yaw_rad.is_none()
-            && self.yaw_rate_rad_s.is_none()
-            && self.roll_pitch_rad.is_none()
-            && self.depth_m.is_none()
-            && self.position_ned_m.is_none()
-            && self.velocity_body.is_none()
-    }
-}
-
 #[derive(Debug, Clone)]
 struct ChannelState {
     config: ChannelConfig,
@@ -309,24 +282,43 @@ impl SensorSuite {
         Self { channels }
     }
 
-    /// Reads every due channel at `tick` (time `t_s`) from the true state.
-    pub fn sample(&mut self, tick: u64, t_s: f64, truth: &State) -> SensorSample {
+    /// Reads every due channel at `substep` (time `t_s`) from the true state, as the wire's
+    /// sample of lockstep tick `tick`. Roll and pitch come from one AHRS channel. The velocity
+    /// channel reads all of ν = (u, v, w, p, q, r): (u, v, w) go out as `velocity_body_m_s`
+    /// with its (p, q, r) as the body rates; when it reads, its r is the `yaw_rate_rad_s` sent
+    /// (the gyro's r is dropped), so that a controller sees one consistent ν.
+    pub fn sample(&mut self, substep: u64, tick: u64, t_s: f64, truth: &State) -> SensorSample {
         let (eta, nu) = (&truth.eta, &truth.nu);
         let c = &mut self.channels;
-        SensorSample {
+        let roll_pitch = c[Channel::RollPitch as usize].read(substep, [eta[3], eta[4]]);
+        let velocity =
+            c[Channel::Velocity as usize].read(substep, [nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]]);
+        let mut out = SensorSample {
+            tick,
             t_s,
             yaw_rad: c[Channel::Yaw as usize]
-                .read(tick, [eta[5]])
+                .read(substep, [eta[5]])
                 .map(|[y]| if y > -PI && y <= PI { y } else { wrap_angle(y) }),
             yaw_rate_rad_s: c[Channel::YawRate as usize]
-                .read(tick, [nu[5]])
+                .read(substep, [nu[5]])
                 .map(|[r]| r),
-            roll_pitch_rad: c[Channel::RollPitch as usize].read(tick, [eta[3], eta[4]]),
-            depth_m: c[Channel::Depth as usize].read(tick, [eta[2]]).map(|[z]| z),
-            position_ned_m: c[Channel::Position as usize].read(tick, [eta[0], eta[1], eta[2]]),
-            velocity_body: c[Channel::Velocity as usize]
-                .read(tick, [nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]]),
+            roll_rad: roll_pitch.map(|r| r[0]),
+            pitch_rad: roll_pitch.map(|r| r[1]),
+            depth_m: c[Channel::Depth as usize]
+                .read(substep, [eta[2]])
+                .map(|[z]| z),
+            position_ned_m: c[Channel::Position as usize].read(substep, [eta[0], eta[1], eta[2]]),
+            roll_rate_rad_s: None,
+            pitch_rate_rad_s: None,
+            velocity_body_m_s: None,
+        };
+        if let Some([u, v, w, p, q, r]) = velocity {
+            out.velocity_body_m_s = Some([u, v, w]);
+            out.roll_rate_rad_s = Some(p);
+            out.pitch_rate_rad_s = Some(q);
+            out.yaw_rate_rad_s = Some(r);
         }
+        out
     }
 }
 
@@ -345,13 +337,17 @@ mod tests {
     #[test]
     fn ideal_sensors_read_the_truth() {
         let mut s = SensorSuite::new(&SensorConfig::ideal(), 0.01, 7);
-        let r = s.sample(0, 0.0, &truth());
+        let r = s.sample(0, 0, 0.0, &truth());
         assert_eq!(r.yaw_rad, Some(3.1));
         assert_eq!(r.yaw_rate_rad_s, Some(0.2));
-        assert_eq!(r.roll_pitch_rad, Some([0.1, -0.2]));
+        assert_eq!((r.roll_rad, r.pitch_rad), (Some(0.1), Some(-0.2)));
         assert_eq!(r.depth_m, Some(3.0));
         assert_eq!(r.position_ned_m, Some([1.0, 2.0, 3.0]));
-        assert_eq!(r.velocity_body, Some([0.3, 0.0, 0.1, 0.0, 0.0, 0.2]));
+        assert_eq!(r.velocity_body_m_s, Some([0.3, 0.0, 0.1]));
+        assert_eq!(
+            (r.roll_rate_rad_s, r.pitch_rate_rad_s),
+            (Some(0.0), Some(0.0))
+        );
     }
 
     #[test]
@@ -365,7 +361,7 @@ mod tests {
         let mut s = SensorSuite::new(&cfg, 0.01, 42);
         let n = 20_000;
         let xs: Vec<f64> = (0..n)
-            .map(|k| s.sample(k, 0.0, &truth()).depth_m.unwrap() - 3.0)
+            .map(|k| s.sample(k, 0, 0.0, &truth()).depth_m.unwrap() - 3.0)
             .collect();
         let mean = xs.iter().sum::<f64>() / n as f64;
         let sd = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
@@ -380,9 +376,9 @@ mod tests {
         let mut s = SensorSuite::new(&cfg, 0.01, 1);
         let mut t = truth();
         t.eta[2] = 3.13;
-        assert_eq!(s.sample(0, 0.0, &t).depth_m, Some(3.25));
+        assert_eq!(s.sample(0, 0, 0.0, &t).depth_m, Some(3.25));
         t.eta[2] = 3.12;
-        assert_eq!(s.sample(1, 0.0, &t).depth_m, Some(3.0));
+        assert_eq!(s.sample(1, 0, 0.0, &t).depth_m, Some(3.0));
     }
 
     #[test]
@@ -390,7 +386,7 @@ mod tests {
         let mut cfg = SensorConfig::ideal();
         cfg.yaw.bias = 0.1;
         let mut s = SensorSuite::new(&cfg, 0.01, 1);
-        let y = s.sample(0, 0.0, &truth()).yaw_rad.unwrap();
+        let y = s.sample(0, 0, 0.0, &truth()).yaw_rad.unwrap();
         assert!((y - (3.2 - std::f64::consts::TAU)).abs() < 1e-12, "{y}");
     }
 
@@ -400,12 +396,12 @@ mod tests {
         cfg.depth.period_s = 0.05; // 5 ticks at 10 ms
         let mut s = SensorSuite::new(&cfg, 0.01, 1);
         let due: Vec<u64> = (0..23)
-            .filter(|&k| s.sample(k, 0.0, &truth()).depth_m.is_some())
+            .filter(|&k| s.sample(k, 0, 0.0, &truth()).depth_m.is_some())
             .collect();
         assert_eq!(due, vec![0, 5, 10, 15, 20]);
         // Polled slower than the sensor: every poll gets a reading.
         let mut s = SensorSuite::new(&cfg, 0.01, 1);
-        assert!((0..10).all(|k| s.sample(k * 18, 0.0, &truth()).depth_m.is_some()));
+        assert!((0..10).all(|k| s.sample(k * 18, 0, 0.0, &truth()).depth_m.is_some()));
     }
 
     #[test]
@@ -415,7 +411,7 @@ mod tests {
         let mut s = SensorSuite::new(&cfg, 0.01, 9);
         let n = 10_000;
         let lost = (0..n)
-            .filter(|&k| s.sample(k, 0.0, &truth()).yaw_rate_rad_s.is_none())
+            .filter(|&k| s.sample(k, 0, 0.0, &truth()).yaw_rate_rad_s.is_none())
             .count();
         let p = lost as f64 / n as f64;
         assert!((p - 0.2).abs() < 0.015, "{p}");
@@ -426,8 +422,8 @@ mod tests {
         let cfg = SensorConfig::default();
         cfg.validate().unwrap();
         let mut s = SensorSuite::new(&cfg, 0.01, 3);
-        let r = s.sample(0, 0.0, &truth());
-        assert!(r.position_ned_m.is_none() && r.velocity_body.is_none());
+        let r = s.sample(0, 0, 0.0, &truth());
+        assert!(r.position_ned_m.is_none() && r.velocity_body_m_s.is_none());
         assert!(r.yaw_rad.is_some() && r.depth_m.is_some());
         assert!((r.depth_m.unwrap() - 3.0).abs() < 0.06);
     }
@@ -444,9 +440,9 @@ mod tests {
         let mut sc = SensorSuite::new(&a, 0.01, 6);
         for k in 0..50 {
             let (ra, rb, rc) = (
-                sa.sample(k, 0.0, &truth()),
-                sb.sample(k, 0.0, &truth()),
-                sc.sample(k, 0.0, &truth()),
+                sa.sample(k, 0, 0.0, &truth()),
+                sb.sample(k, 0, 0.0, &truth()),
+                sc.sample(k, 0, 0.0, &truth()),
             );
             assert_eq!(
                 ra.depth_m, rb.depth_m,

@@ -12,7 +12,7 @@ use rapier3d_f64::prelude::{
     RigidBodySet, SoftBodySet, SoftBodyTearEvent, Vector,
 };
 use serde::{Deserialize, Serialize};
-use shoal_dynamics::{Environment, GimbalLock, State, ThrusterSet, Vehicle, rk4_step};
+use shoal_dynamics::{Actuator, Environment, GimbalLock, State, ThrusterSet, Vehicle, rk4_step};
 
 use crate::config::{Coupling, TankConfig};
 use crate::convert;
@@ -42,21 +42,6 @@ pub enum TankError {
     Diverged { id: String, t_s: f64 },
     #[error("cannot step {dt_s} s: not a non-negative whole number of {substep_s} s substeps")]
     Step { dt_s: f64, substep_s: f64 },
-}
-
-/// How a vehicle is driven.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Actuator {
-    /// The vehicle's own thrusters (`params.thrusters`): commands in N per thruster, saturated
-    /// to each thruster's limits and passed through its first-order motor lag every substep.
-    /// A thruster above the surface gives no thrust.
-    #[default]
-    Thrusters,
-    /// An ideal, unsaturated, lag-free body wrench τ (the paper's 6-DOF simulations). It is
-    /// scaled by the submerged fraction of the hull, so that it cannot lift a vehicle out of
-    /// the water.
-    IdealWrench,
 }
 
 /// Everything needed to put a vehicle in the tank.
@@ -633,12 +618,13 @@ impl Tank {
         self.slots[idx.0].env
     }
 
-    /// Polls the vehicle's sensors at the current time: `None` when no channel has a new
-    /// reading (see [`crate::sensors`]).
-    pub fn sense(&mut self, idx: VehicleIndex) -> Option<SensorSample> {
-        let (tick, t) = (self.tick, self.time_s());
+    /// Polls the vehicle's sensors now, stamped with the caller's lockstep tick `tick` and
+    /// fleet time `t_s` (k·T of the control period, which the tank's substep count only
+    /// approximates): `None` when no channel has a new reading (see [`crate::sensors`]).
+    pub fn sense(&mut self, idx: VehicleIndex, tick: u64, t_s: f64) -> Option<SensorSample> {
+        let substep = self.tick;
         let slot = &mut self.slots[idx.0];
-        let s = slot.sensors.sample(tick, t, &slot.state);
+        let s = slot.sensors.sample(substep, tick, t_s, &slot.state);
         (!s.is_empty()).then_some(s)
     }
 

@@ -176,23 +176,23 @@ fn sensors_see_a_noisy_version_of_the_truth() {
         .unwrap();
     // Polled every 180 ms: every default channel is due at every poll.
     let mut depth_err = Vec::new();
-    for _ in 0..200 {
-        let s = t.sense(a).expect("due");
+    for k in 0..200 {
+        let s = t.sense(a, k, t.time_s()).expect("due");
         let truth = t.true_state(a);
         assert!((s.yaw_rad.unwrap() - truth.eta[5]).abs() < 0.05);
         assert!(
-            s.position_ned_m.is_none() && s.velocity_body.is_none(),
+            s.position_ned_m.is_none() && s.velocity_body_m_s.is_none(),
             "off by default"
         );
-        assert_eq!(s.t_s, t.time_s());
+        assert_eq!((s.tick, s.t_s), (k, t.time_s()));
         depth_err.push(s.depth_m.unwrap() - truth.eta[2]);
         t.step(0.18).unwrap();
     }
     let sd = (depth_err.iter().map(|e| e * e).sum::<f64>() / depth_err.len() as f64).sqrt();
     assert!(sd > 0.005 && sd < 0.02, "depth noise σ ≈ 1 cm, got {sd}");
     // Polled twice on the same tick: nothing new the second time.
-    assert!(t.sense(a).is_some());
-    assert!(t.sense(a).is_none());
+    assert!(t.sense(a, 200, 36.0).is_some());
+    assert!(t.sense(a, 200, 36.0).is_none());
     // Ideal sensors read the truth exactly.
     let b = t
         .add_vehicle(VehicleSpec {
@@ -200,6 +200,6 @@ fn sensors_see_a_noisy_version_of_the_truth() {
             ..VehicleSpec::new("b", lirmia(), at(2.0, 0.0, 1.0))
         })
         .unwrap();
-    let s = t.sense(b).unwrap();
+    let s = t.sense(b, 200, 36.0).unwrap();
     assert_eq!(s.depth_m, Some(t.true_state(b).eta[2]));
 }

@@ -68,7 +68,8 @@ fn run(seed: u64) -> Run {
                 .map(|j| amplitude * (phase * (1.0 + 0.3 * j as f64)).sin())
                 .collect();
             tank.set_thrust(i, &cmd).unwrap();
-            out.samples.push(tank.sense(i));
+            out.samples
+                .push(tank.sense(i, u64::from(step), tank.time_s()));
         }
         tank.step(0.18).unwrap();
         for &i in &idx {

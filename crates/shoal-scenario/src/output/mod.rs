@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 
 use crate::error::ScenarioError;
 use crate::load::Scenario;
-use crate::runner::{Lane, Run};
-use crate::spec::{Axis, ControllerKind};
+use crate::runner::{LaneRecord, Run};
+use crate::spec::{Axis, Controller, report_unit, to_report};
 use crate::summary::RunSummary;
 
 use plot::{Panel, Series};
@@ -38,7 +38,7 @@ pub fn write_all(
     fs::write(&json, text + "\n").map_err(|e| write_err(&json, e))?;
     files.push(json);
     for lane in run.lanes() {
-        let path = dir.join(format!("{}.csv", lane.id));
+        let path = dir.join(format!("{}.csv", lane.id()));
         write_csv(&path, scenario, lane)?;
         files.push(path);
     }
@@ -52,22 +52,22 @@ pub fn write_all(
 }
 
 fn unit_label(axis: Axis) -> &'static str {
-    axis.report_unit().as_str()
+    report_unit(axis).as_str()
 }
 
 /// One CSV per vehicle: time, reference per tracked axis, what the controller used (estimate),
 /// true pose and velocity, commanded and applied body wrench, thrust per thruster.
 /// Distances in m, angles in deg, wrenches in N and N·m.
-pub fn write_csv(path: &Path, scenario: &Scenario, lane: &Lane) -> Result<(), ScenarioError> {
+pub fn write_csv(path: &Path, scenario: &Scenario, lane: &LaneRecord) -> Result<(), ScenarioError> {
     let mut w = csv::Writer::from_path(path).map_err(|e| write_err(path, e))?;
     let mut header = vec!["t_s".to_string()];
     for a in &lane.tracked {
         header.push(format!("ref_{a}_{}", unit_label(*a)));
     }
-    for a in Axis::ALL {
+    for &a in &Axis::ALL {
         header.push(format!("est_{a}_{}", unit_label(a)));
     }
-    for a in Axis::ALL {
+    for &a in &Axis::ALL {
         header.push(format!("true_{a}_{}", unit_label(a)));
     }
     for (k, name) in ["u", "v", "w"].iter().enumerate() {
@@ -83,7 +83,7 @@ pub fn write_csv(path: &Path, scenario: &Scenario, lane: &Lane) -> Result<(), Sc
     for c in ["x_n", "y_n", "z_n", "k_n_m", "m_n_m", "n_n_m"] {
         header.push(format!("applied_{c}"));
     }
-    let thrusters = &scenario.models[lane.vehicle].thrusters;
+    let thrusters = &scenario.models[lane.vehicle()].thrusters;
     let n_thrust = lane.trace.first().map_or(0, |r| r.thrust_n.len());
     for j in 0..n_thrust {
         let name = thrusters.get(j).map_or(format!("{j}"), |t| t.name.clone());
@@ -93,14 +93,14 @@ pub fn write_csv(path: &Path, scenario: &Scenario, lane: &Lane) -> Result<(), Sc
     for r in &lane.trace {
         let mut row: Vec<String> = vec![format!("{:.3}", r.t_s)];
         let num = |x: f64| format!("{x:.6}");
-        for a in &lane.tracked {
-            row.push(num(a.to_report(r.reference[a.index()])));
+        for &a in &lane.tracked {
+            row.push(num(to_report(a, r.reference[a.index()])));
         }
-        for a in Axis::ALL {
-            row.push(num(a.to_report(r.estimate[a.index()])));
+        for &a in &Axis::ALL {
+            row.push(num(to_report(a, r.estimate[a.index()])));
         }
-        for a in Axis::ALL {
-            row.push(num(a.to_report(r.truth.eta[a.index()])));
+        for &a in &Axis::ALL {
+            row.push(num(to_report(a, r.truth.eta[a.index()])));
         }
         for k in 0..3 {
             row.push(num(r.truth.nu[k]));
@@ -116,12 +116,12 @@ pub fn write_csv(path: &Path, scenario: &Scenario, lane: &Lane) -> Result<(), Sc
     w.flush().map_err(|e| write_err(path, e))
 }
 
-fn color(c: ControllerKind) -> plotters::style::RGBColor {
+fn color(c: Controller) -> plotters::style::RGBColor {
     match c {
-        ControllerKind::Gsta => plot::GSTA,
-        ControllerKind::Bbsc => plot::BBSC,
-        ControllerKind::Pid => plot::PID,
-        ControllerKind::OpenLoop => plot::OTHER,
+        Controller::Gsta => plot::GSTA,
+        Controller::Bbsc => plot::BBSC,
+        Controller::Pid => plot::PID,
+        Controller::OpenLoop => plot::OTHER,
     }
 }
 
@@ -137,7 +137,7 @@ pub fn write_plots(
 ) -> Result<Vec<PathBuf>, ScenarioError> {
     let mut files = Vec::new();
     for (v, spec) in scenario.spec.vehicles.iter().enumerate() {
-        let lanes: Vec<&Lane> = run.lanes().filter(|l| l.vehicle == v).collect();
+        let lanes: Vec<&LaneRecord> = run.lanes().filter(|l| l.vehicle() == v).collect();
         let Some(first) = lanes.first() else { continue };
         let axes: Vec<Axis> = if first.tracked.is_empty() {
             Axis::ALL.to_vec()
@@ -155,7 +155,7 @@ pub fn write_plots(
                     points: first
                         .trace
                         .iter()
-                        .map(|r| (r.t_s, axis.to_report(r.reference[i])))
+                        .map(|r| (r.t_s, to_report(axis, r.reference[i])))
                         .collect(),
                     thin: true,
                 });
@@ -163,21 +163,21 @@ pub fn write_plots(
             let mut errors = Vec::new();
             let mut controls = Vec::new();
             for lane in &lanes {
-                let label = lane.controller.label();
+                let label = lane.controller().label();
                 track.push(Series {
                     label,
-                    color: color(lane.controller),
+                    color: color(lane.controller()),
                     points: lane
                         .trace
                         .iter()
-                        .map(|r| (r.t_s, axis.to_report(r.truth.eta[i])))
+                        .map(|r| (r.t_s, to_report(axis, r.truth.eta[i])))
                         .collect(),
                     thin: false,
                 });
                 if !lane.tracked.is_empty() {
                     errors.push(Series {
                         label,
-                        color: color(lane.controller),
+                        color: color(lane.controller()),
                         points: lane
                             .trace
                             .iter()
@@ -188,7 +188,7 @@ pub fn write_plots(
                                 } else {
                                     e
                                 };
-                                (r.t_s, axis.to_report(e))
+                                (r.t_s, to_report(axis, e))
                             })
                             .collect(),
                         thin: false,
@@ -196,7 +196,7 @@ pub fn write_plots(
                 }
                 controls.push(Series {
                     label,
-                    color: color(lane.controller),
+                    color: color(lane.controller()),
                     points: lane
                         .trace
                         .iter()
@@ -243,8 +243,8 @@ pub fn write_plots(
             }];
             for lane in &lanes {
                 series.push(Series {
-                    label: lane.controller.label(),
-                    color: color(lane.controller),
+                    label: lane.controller().label(),
+                    color: color(lane.controller()),
                     points: lane
                         .trace
                         .iter()

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use crate::load::Scenario;
 use crate::paper;
-use crate::spec::{Axis, ControllerKind};
+use crate::spec::{Axis, Controller};
 use crate::summary::{RunSummary, VehicleSummary};
 
 /// RMSE of `controller` on `axis` for vehicle `v` of the file.
@@ -13,7 +13,7 @@ fn rmse_of(
     scenario: &Scenario,
     summary: &RunSummary,
     v: usize,
-    controller: ControllerKind,
+    controller: Controller,
     axis: Axis,
 ) -> Option<f64> {
     let id = scenario.vehicle_id(v, controller);
@@ -88,11 +88,11 @@ pub fn markdown(
             "The paper shows this experiment as a figure only (no RMSE).\n"
         );
     }
-    let controllers: Vec<ControllerKind> = spec
+    let controllers: Vec<Controller> = spec
         .controllers
         .iter()
         .copied()
-        .filter(|c| *c != ControllerKind::OpenLoop)
+        .filter(|c| *c != Controller::OpenLoop)
         .collect();
     let mut head = String::from("| vehicle | axis |");
     let mut rule = String::from("|---|---|");
@@ -118,10 +118,10 @@ pub fn markdown(
             }
             if paper_cols {
                 let exp = spec.paper.expect("paper_cols implies paper");
-                let pg = paper::paper_rmse(exp, axis, ControllerKind::Gsta);
-                let pb = paper::paper_rmse(exp, axis, ControllerKind::Bbsc);
-                let og = rmse_of(scenario, summary, v, ControllerKind::Gsta, axis);
-                let ob = rmse_of(scenario, summary, v, ControllerKind::Bbsc, axis);
+                let pg = paper::paper_rmse(exp, axis, Controller::Gsta);
+                let pb = paper::paper_rmse(exp, axis, Controller::Bbsc);
+                let og = rmse_of(scenario, summary, v, Controller::Gsta, axis);
+                let ob = rmse_of(scenario, summary, v, Controller::Bbsc, axis);
                 let note = match (og, ob, pg, pb) {
                     (Some(og), Some(ob), Some(pg), Some(pb)) => {
                         ordering_note((og, ob), (pg, pb)).unwrap_or_else(|| "same ordering".into())

@@ -17,7 +17,8 @@
 
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-use shoal_link::{LinkError, Outbox, Qos, key_and_payload};
+use crate::error::LinkError;
+use crate::typed::{Outbox, Qos, key_and_payload};
 use shoal_msgs::{
     Ack, Command, FailsafeTransition, FleetId, Freshness, Inbox, Key, NodeId, PathAssignment,
     SensorSample, Sequencer, ShoreTopic, Telemetry, VehicleId, VehicleState, VehicleTopic, encode,
@@ -30,18 +31,8 @@ use zenoh::pubsub::Subscriber;
 use zenoh::query::{Query, Queryable};
 use zenoh::sample::{Sample, SampleKind};
 
-use crate::agent::Agent;
-use crate::hal::Hardware;
-
-/// What clocks the control loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Timing {
-    /// One control step per sensor sample, for the sample's tick (the tank is the clock).
-    Lockstep,
-    /// One control step per period of the agent's own timer; fleet time is Unix time.
-    RealTime,
-}
+use shoal_agent::Agent;
+use shoal_agent::hal::{Hardware, Timing};
 
 /// The shell's settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -88,7 +79,7 @@ fn wall_s() -> f64 {
 }
 
 /// A declared agent node. See the module docs.
-pub struct Node<H> {
+pub struct AgentNode<H> {
     config: NodeConfig,
     agent: Agent,
     hal: H,
@@ -118,7 +109,7 @@ fn zerr(what: String) -> impl FnOnce(zenoh::Error) -> LinkError {
     }
 }
 
-impl<H: Hardware> Node<H> {
+impl<H: Hardware> AgentNode<H> {
     /// Declares everything, the liveliness token last.
     pub async fn declare(
         session: &Session,

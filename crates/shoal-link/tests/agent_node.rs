@@ -4,12 +4,11 @@
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use shoal_agent::hal::{HalError, Hardware};
-use shoal_agent::{
-    Agent, ControlStack, FailsafeConfig, MissionConfig, Node, NodeConfig, Response, Step, Timing,
-};
+use shoal_agent::{Agent, ControlStack, FailsafeConfig, MissionConfig, Response, Step, Timing};
 use shoal_control::{Autopilot, AutopilotConfig, ControllerKind};
 use shoal_dynamics::{ThrusterSet, Vehicle, VehicleParams};
 use shoal_link::session::{self, CLOSE_TIMEOUT, OPEN_TIMEOUT};
+use shoal_link::{AgentNode, NodeConfig};
 use shoal_msgs::{
     Ack, FailsafeCause, FailsafeMode, FailsafeTransition, FleetId, Freshness, Key, MissionId,
     NackReason, NodeId, PathAssignment, PathAxes, Reference, SensorSample, Sequencer, VehicleId,
@@ -113,7 +112,7 @@ async fn real_time_agent_over_zenoh() {
     let fs_key = Key::vehicle(&fleet, &id, VehicleTopic::Failsafe).to_string();
     let fs_sub = shore.declare_subscriber(fs_key).await.unwrap();
     let alive_key = Key::vehicle(&fleet, &id, VehicleTopic::Alive).to_string();
-    let node = Node::declare(&vs, config, agent, Mock { samples, steps })
+    let node = AgentNode::declare(&vs, config, agent, Mock { samples, steps })
         .await
         .unwrap();
     shoal_link::wait_alive(

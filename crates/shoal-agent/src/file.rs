@@ -1,0 +1,353 @@
+//! The agent file: everything a vehicle's agent needs, in one TOML file a deployment keeps
+//! beside the vehicle (`deploy/agents/`), with no tank scenario behind it.
+//!
+//! ```toml
+//! fleet = "lab"
+//! vehicle = "auv1"                 # `shoal agent --vehicle` overrides it
+//! timing = "real-time"             # or "lockstep" (the tank's samples clock the loop)
+//! period_s = 0.18                  # control period
+//!
+//! [hardware]
+//! kind = "tank"                    # the Zenoh tank link of `shoal tank`
+//!
+//! [model]
+//! vehicle = "lirmia3"              # a built-in id, or a parameter file relative to this file
+//! actuator = "thrusters"           # or "ideal_wrench"
+//!
+//! [control]
+//! controller = "gsta"              # gsta | bbsc | pid | open-loop
+//! mode = "depth-yaw"               # or "six-dof"
+//! gains.preset = "paper-table2"    # and/or [control.gains.gsta.z] lambda, k1, k2 …
+//!
+//! [failsafe]                       # shoal_agent::FailsafeConfig
+//! [mission]                        # shoal_agent::MissionConfig: what a path may ask
+//! [freshness]                      # how fresh requests must be
+//! ```
+//!
+//! Parsing is strict: an unknown key, a wrong type or a value out of range is an error that
+//! names the file, the line and the field. [`AgentFile::setup`] turns a file into the
+//! [`AgentSetup`] the core is built from; `shoal agent --print-config` prints the file with
+//! every default filled in ([`AgentFile::to_toml`]).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use shoal_control::TrackingMode;
+use shoal_dynamics::{Actuator, VehicleParams};
+use shoal_msgs::{FleetId, Freshness, VehicleId};
+
+use crate::control::OpenLoopProgram;
+use crate::failsafe::FailsafeConfig;
+use crate::hal::Timing;
+use crate::mission::MissionConfig;
+use crate::setup::{AgentSetup, AutopilotOptions, Controller, GainsSpec, LawSetup};
+
+fn default_state_period() -> f64 {
+    0.2
+}
+fn default_telemetry_period() -> f64 {
+    1.0
+}
+
+/// See the module docs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AgentFile {
+    /// The fleet (second chunk of every key).
+    pub fleet: String,
+    /// The vehicle id (third chunk of its keys); `shoal agent --vehicle` overrides it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicle: Option<String>,
+    /// `lockstep` (the tank's samples clock the loop) or `real-time` (the agent's timer).
+    pub timing: Timing,
+    /// Control period, s (the real-time timer; in lockstep the tank's tick).
+    pub period_s: f64,
+    /// How often `state` is published, s.
+    #[serde(default = "default_state_period")]
+    pub state_period_s: f64,
+    /// How often `telemetry` is published, s.
+    #[serde(default = "default_telemetry_period")]
+    pub telemetry_period_s: f64,
+    /// How fresh requests must be (default ±5 s of the fleet clock).
+    #[serde(default)]
+    pub freshness: Freshness,
+    pub hardware: HardwareSpec,
+    pub model: ModelSpec,
+    pub control: ControlSpec,
+    #[serde(default)]
+    pub failsafe: FailsafeConfig,
+    #[serde(default)]
+    pub mission: MissionConfig,
+}
+
+/// Which drivers the agent uses (`[hardware]`, tagged by `kind`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum HardwareSpec {
+    /// The tank world over Zenoh (`shoal tank`): samples in, thrust out.
+    Tank,
+}
+
+/// The vehicle model (`[model]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSpec {
+    /// A built-in vehicle (`lirmia3`, `bluerov2-heavy`) or a parameter file, relative to the
+    /// agent file.
+    pub vehicle: String,
+    /// `thrusters` (allocation and saturation) or `ideal_wrench` (an ideal body wrench).
+    #[serde(default)]
+    pub actuator: Actuator,
+}
+
+/// The law and its gains (`[control]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlSpec {
+    pub controller: Controller,
+    /// `depth-yaw` (the reduced laws) or `six-dof`; required by a feedback law.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mode: Option<TrackingMode>,
+    #[serde(default)]
+    pub gains: GainsSpec,
+    #[serde(default)]
+    pub autopilot: AutopilotOptions,
+    /// The programme of `controller = "open-loop"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub open_loop: Option<OpenLoopProgram>,
+}
+
+/// Why an agent file was refused: the file, the line when known, the field and what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("agent file `{}`{}: field `{field}`: {message}", file.display(), line.map(|l| format!(", line {l}")).unwrap_or_default())]
+pub struct FileError {
+    pub file: PathBuf,
+    pub line: Option<usize>,
+    pub field: String,
+    pub message: String,
+}
+
+impl AgentFile {
+    /// Reads and checks an agent file.
+    pub fn load(path: &Path) -> Result<Self, FileError> {
+        let text = std::fs::read_to_string(path).map_err(|e| FileError {
+            file: path.to_path_buf(),
+            line: None,
+            field: "(file)".into(),
+            message: e.to_string(),
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses and checks `text` as if read from `file`.
+    pub fn parse(text: &str, file: &Path) -> Result<Self, FileError> {
+        let (f, fields) = shoal_toml::from_str::<AgentFile>(text).map_err(|p| FileError {
+            file: file.to_path_buf(),
+            line: Some(p.line),
+            field: p.field.unwrap_or_else(|| "(document)".into()),
+            message: p.message,
+        })?;
+        let bad = |field: &str, message: String| FileError {
+            file: file.to_path_buf(),
+            line: shoal_toml::line_of(&fields, text, field),
+            field: field.to_owned(),
+            message,
+        };
+        FleetId::new(f.fleet.clone()).map_err(|e| bad("fleet", e.to_string()))?;
+        if let Some(v) = &f.vehicle {
+            VehicleId::new(v.clone()).map_err(|e| bad("vehicle", e.to_string()))?;
+        }
+        for (field, v, zero_ok) in [
+            ("period_s", f.period_s, false),
+            ("state_period_s", f.state_period_s, true),
+            ("telemetry_period_s", f.telemetry_period_s, true),
+        ] {
+            let ok = v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0));
+            if !ok {
+                let bound = if zero_ok { ">= 0" } else { "> 0" };
+                return Err(bad(
+                    field,
+                    format!("must be a finite number {bound}, got {v}"),
+                ));
+            }
+        }
+        for (field, v) in [
+            ("freshness.max_age_s", f.freshness.max_age_s),
+            ("freshness.max_ahead_s", f.freshness.max_ahead_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(field, format!("must be a finite number >= 0, got {v}")));
+            }
+        }
+        f.failsafe
+            .validate()
+            .map_err(|e| bad("failsafe", e.to_string()))?;
+        f.mission
+            .validate()
+            .map_err(|e| bad("mission", e.to_string()))?;
+        match (f.control.controller, f.control.mode, &f.control.open_loop) {
+            (Controller::OpenLoop, _, None) => {
+                return Err(bad(
+                    "control.open_loop",
+                    "controller `open-loop` needs [control.open_loop] steps".into(),
+                ));
+            }
+            (Controller::OpenLoop, _, Some(_)) => {}
+            (c, None, _) => {
+                return Err(bad(
+                    "control.mode",
+                    format!("controller `{c}` needs mode = \"depth-yaw\" or \"six-dof\""),
+                ));
+            }
+            (c, Some(_), Some(_)) => {
+                return Err(bad(
+                    "control.open_loop",
+                    format!("an open-loop programme with controller `{c}`: one or the other"),
+                ));
+            }
+            (_, Some(_), None) => {}
+        }
+        Ok(f)
+    }
+
+    /// The vehicle id: `--vehicle` if given, else the file's.
+    pub fn vehicle_id(&self, cli: Option<&str>) -> Result<VehicleId, String> {
+        let id = cli
+            .map(str::to_owned)
+            .or_else(|| self.vehicle.clone())
+            .ok_or("the agent file names no `vehicle`; give one or pass --vehicle ID")?;
+        VehicleId::new(id.clone()).map_err(|e| format!("vehicle `{id}`: {e}"))
+    }
+
+    /// The agent core's setup; `file` is where this file was read from (parameter files are
+    /// relative to it). Errors name the field.
+    pub fn setup(&self, file: &Path) -> Result<AgentSetup, FileError> {
+        let bad = |field: &str, message: String| FileError {
+            file: file.to_path_buf(),
+            line: None,
+            field: field.to_owned(),
+            message,
+        };
+        let base = file.parent().unwrap_or(Path::new("."));
+        let vehicle = VehicleParams::by_name_or_file(&self.model.vehicle, base)
+            .map_err(|m| bad("model.vehicle", m))?;
+        let c = &self.control;
+        let law = match (c.controller.feedback(), c.mode, &c.open_loop) {
+            (Some(kind), Some(mode), _) => {
+                LawSetup::Autopilot(Box::new(crate::setup::autopilot_config(
+                    kind,
+                    mode,
+                    self.period_s,
+                    &c.gains,
+                    &c.autopilot,
+                    self.model.actuator,
+                )))
+            }
+            (None, _, Some(program)) => LawSetup::OpenLoop(program.clone()),
+            _ => return Err(bad("control", "checked by AgentFile::parse".into())),
+        };
+        let setup = AgentSetup {
+            vehicle,
+            actuator: self.model.actuator,
+            law,
+            period_s: self.period_s,
+            failsafe: self.failsafe.clone(),
+            mission: self.mission.clone(),
+        };
+        // Build it once: gains against the vehicle, limits, the failsafe's numbers.
+        setup
+            .agent(0.0)
+            .map_err(|e| bad("control", e.to_string()))?;
+        Ok(setup)
+    }
+
+    /// The file as TOML, every default written out (what `--print-config` shows).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot print the config: {e}\n"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const LIRMIA: &str = r#"
+fleet = "lab"
+vehicle = "auv1"
+timing = "lockstep"
+period_s = 0.18
+
+[hardware]
+kind = "tank"
+
+[model]
+vehicle = "lirmia3"
+
+[control]
+controller = "gsta"
+mode = "depth-yaw"
+gains.preset = "paper-table2"
+
+[control.gains.gsta.yaw]
+lambda = 1.0
+k1 = 0.9
+k2 = 0.02
+"#;
+
+    #[test]
+    fn a_complete_file_gives_a_core_and_prints_back_to_the_same_file() {
+        let path = Path::new("auv1.toml");
+        let f = AgentFile::parse(LIRMIA, path).unwrap();
+        let setup = f.setup(path).unwrap();
+        assert_eq!(setup.vehicle.id, "lirmia3");
+        assert_eq!(setup.period_s, 0.18);
+        match &setup.law {
+            LawSetup::Autopilot(c) => {
+                assert_eq!(c.mode, TrackingMode::DepthYaw);
+                assert_eq!(c.gains.gsta.k1[5], 0.9);
+            }
+            LawSetup::OpenLoop(_) => panic!("open loop"),
+        }
+        assert_eq!(f.vehicle_id(None).unwrap().as_str(), "auv1");
+        assert_eq!(f.vehicle_id(Some("auv2")).unwrap().as_str(), "auv2");
+        let printed = f.to_toml();
+        let again = AgentFile::parse(&printed, path).unwrap();
+        assert_eq!(again, f, "{printed}");
+        assert!(
+            printed.contains("link_timeout_s"),
+            "defaults are written out:\n{printed}"
+        );
+    }
+
+    #[test]
+    fn errors_name_the_file_line_and_field() {
+        let path = Path::new("bad.toml");
+        let typo = LIRMIA.replace("mode = \"depth-yaw\"", "mood = \"depth-yaw\"");
+        let e = AgentFile::parse(&typo, path).unwrap_err().to_string();
+        assert!(
+            e.contains("bad.toml") && e.contains("line 15") && e.contains("mood"),
+            "{e}"
+        );
+
+        let negative = LIRMIA.replace("period_s = 0.18", "period_s = -0.18");
+        let e = AgentFile::parse(&negative, path).unwrap_err().to_string();
+        assert!(
+            e.contains("line 5") && e.contains("period_s") && e.contains("got -0.18"),
+            "{e}"
+        );
+
+        let no_mode = LIRMIA.replace("mode = \"depth-yaw\"\n", "");
+        let e = AgentFile::parse(&no_mode, path).unwrap_err().to_string();
+        assert!(e.contains("control.mode"), "{e}");
+
+        let unknown_model = LIRMIA.replace("vehicle = \"lirmia3\"", "vehicle = \"nautilus\"");
+        let f = AgentFile::parse(&unknown_model, path).unwrap();
+        let e = f.setup(path).unwrap_err().to_string();
+        assert!(e.contains("model.vehicle") && e.contains("nautilus"), "{e}");
+
+        let zero_gain = LIRMIA.replace("k1 = 0.9", "k1 = 0.0");
+        let f = AgentFile::parse(&zero_gain, path).unwrap();
+        let e = f.setup(path).unwrap_err().to_string();
+        assert!(e.contains("control") && e.contains("k1"), "{e}");
+    }
+}

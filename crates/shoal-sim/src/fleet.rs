@@ -1,0 +1,285 @@
+//! The fleet of a scenario over Zenoh: the shore mission it implies, the paths `shoal tank`
+//! assigns without a shore, and the whole fleet in one process (`shoal run --transport
+//! zenoh`).
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use shoal_agent::Timing;
+use shoal_link::session::{self, CLOSE_TIMEOUT, OPEN_TIMEOUT};
+use shoal_link::{AgentNode, NodeConfig, NodeReport, TankLink, TankOptions, TankServer, TankStats};
+use shoal_msgs::{Ack, FleetId, Freshness, Key, NodeId, Sequencer, VehicleTopic, decode, encode};
+use shoal_scenario::runner::Run;
+use shoal_scenario::{Lane, Scenario};
+use shoal_shore::deconflict::Strategy;
+use shoal_shore::mission::{
+    AssignmentSpec, DeconflictionSpec, DiscoverySpec, MissionSpec, MissionVehicle, MonitorSpec,
+};
+use shoal_shore::node::{NodeOptions, NodeRun};
+use shoal_shore::{Level, Mission, Report, What};
+use zenoh::Session;
+use zenoh::bytes::Encoding;
+
+use crate::world::ScenarioWorld;
+
+/// The path assignment of a lane, or why a shore cannot assign one.
+fn assignment(scenario: &Scenario, lane: &Lane) -> Result<shoal_msgs::PathAssignment, String> {
+    scenario.path_assignment(lane).ok_or_else(|| {
+        format!(
+            "`{}` runs open loop: it tracks no path, so a shore has nothing to assign it; run it with --transport direct",
+            lane.id
+        )
+    })
+}
+
+/// Assigns each lane its scenario path by the `path` query, as a shore would (sender
+/// `shore`, start epoch 0, the scenario's duration), and requires every ack: `shoal tank`
+/// without a shore.
+pub async fn assign_scenario_paths(
+    session: &Session,
+    fleet: &FleetId,
+    scenario: &Scenario,
+    lanes: &[Lane],
+    timeout: Duration,
+) -> Result<(), String> {
+    let mut seq = Sequencer::new(NodeId::shore());
+    for lane in lanes {
+        let body = assignment(scenario, lane)?;
+        let bytes = encode(&seq.next(0.0), &body).map_err(|e| e.to_string())?;
+        let key = Key::vehicle(fleet, &lane.id, VehicleTopic::Path).to_string();
+        let ack = query_ack(session, &key, bytes, timeout).await?;
+        if !ack.accepted {
+            return Err(format!(
+                "`{}` refused its path: {:?}: {}",
+                lane.id, ack.reason, ack.detail
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Sends one query and returns the first ack, retrying while nobody answers (the queryable
+/// may not be known to the router yet), at most `timeout` in all.
+pub async fn query_ack(
+    session: &Session,
+    key: &str,
+    payload: Vec<u8>,
+    timeout: Duration,
+) -> Result<Ack, String> {
+    let start = Instant::now();
+    loop {
+        let left = timeout.saturating_sub(start.elapsed());
+        if left.is_zero() {
+            return Err(format!(
+                "no reply on `{key}` within {:.1} s",
+                timeout.as_secs_f64()
+            ));
+        }
+        let replies = session
+            .get(key)
+            .payload(payload.clone())
+            .encoding(Encoding::APPLICATION_JSON)
+            .timeout(left.min(Duration::from_secs(2)))
+            .await
+            .map_err(|e| format!("querying `{key}`: {e}"))?;
+        // No reply before the timeout: the queryable is not known yet; ask again.
+        let Ok(reply) = replies.recv_async().await else {
+            continue;
+        };
+        return match reply.result() {
+            Ok(sample) => decode::<Ack>(&sample.payload().to_bytes())
+                .map(|env| env.body)
+                .map_err(|e| format!("reply on `{key}`: {e}")),
+            Err(e) => Err(format!(
+                "error reply on `{key}`: {}",
+                String::from_utf8_lossy(&e.payload().to_bytes())
+            )),
+        };
+    }
+}
+
+/// What an in-process Zenoh run gives back.
+pub struct ZenohRun {
+    pub run: Run,
+    pub stats: TankStats,
+    pub agents: Vec<NodeReport>,
+    /// What the in-process shore saw and recorded.
+    pub shore: NodeRun,
+    /// Its warnings and alarms.
+    pub shore_alerts: usize,
+    /// Wall time of the lockstep loop alone (after startup), s.
+    pub loop_s: f64,
+    /// Wall time of everything (sessions, startup, loop, shutdown), s.
+    pub total_s: f64,
+}
+
+/// `shoal run SCENARIO --transport zenoh`: the tank and every agent in this process, each
+/// with its own Zenoh session on 127.0.0.1 (the tank a router on a free port, the agents its
+/// clients; no multicast scouting), lockstep with generous deadlines.
+pub async fn run_in_process(
+    scenario: &Scenario,
+    run: Run,
+    shore_record: &Path,
+    progress: impl FnMut(u64),
+) -> Result<ZenohRun, Box<dyn std::error::Error>> {
+    let t0 = Instant::now();
+    let fleet = FleetId::new("run")?;
+    let lanes = scenario.lanes()?;
+    let mission = scenario_mission(scenario, &lanes, &fleet)?;
+    let (tank_session, port) = session::open_loopback_router().await?;
+    let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+    let mut sessions = Vec::new();
+    let mut nodes = Vec::new();
+    for lane in &lanes {
+        let s = session::open(session::loopback_client(port)?, OPEN_TIMEOUT).await?;
+        let setup = scenario.agent_setup(lane)?;
+        let agent = setup.agent(0.0)?;
+        let hal = TankLink::declare(&s, &fleet, &lane.id, Duration::from_secs(30)).await?;
+        let config = NodeConfig {
+            fleet: fleet.clone(),
+            vehicle: lane.id.clone(),
+            timing: Timing::Lockstep,
+            period_s: setup.period_s,
+            state_period_s: 0.2,
+            telemetry_period_s: 1.0,
+            freshness: Freshness::default(),
+        };
+        let node = AgentNode::declare(&s, config, agent, hal).await?;
+        let mut stop = stop_rx.clone();
+        nodes.push(tokio::spawn(node.run(async move {
+            let _ = stop.wait_for(|s| *s).await;
+        })));
+        sessions.push(s);
+    }
+    let mut world = ScenarioWorld::new(run);
+    let mut server =
+        TankServer::declare(&tank_session, &fleet, world.ids(), TankOptions::lockstep()).await?;
+    server.wait_for_agents().await?;
+
+    // The shore: discovers the agents and assigns each its scenario path, starting at t = 0;
+    // the tank's first tick waits for every acknowledgement.
+    let shore_session = session::open(session::loopback_client(port)?, OPEN_TIMEOUT).await?;
+    let (report_tx, mut reports) = tokio::sync::mpsc::unbounded_channel::<Report>();
+    let shore = {
+        let mut options = NodeOptions::new(shore_record.to_path_buf());
+        options.initial_fleet_t_s = Some(0.0);
+        let session = shore_session.clone();
+        let mut stop = stop_rx.clone();
+        tokio::spawn(async move {
+            shoal_shore::node::run(
+                &session,
+                mission,
+                options,
+                move |r| {
+                    let _ = report_tx.send(r.clone());
+                },
+                async move {
+                    let _ = stop.wait_for(|s| *s).await;
+                },
+            )
+            .await
+        })
+    };
+    let mut acked = std::collections::BTreeSet::new();
+    let acks = async {
+        while acked.len() < lanes.len() {
+            let Some(r) = reports.recv().await else {
+                return Err("the shore stopped before every path was acknowledged".to_string());
+            };
+            match (&r.what, &r.vehicle) {
+                (What::Acked { .. }, Some(v)) => {
+                    acked.insert(v.clone());
+                }
+                (What::Nacked { .. } | What::MissionRejected | What::Unacknowledged { .. }, _) => {
+                    return Err(format!("shore: {}", r.detail));
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    };
+    tokio::time::timeout(Duration::from_secs(30), acks)
+        .await
+        .map_err(|_| "the shore's path assignments were not all acknowledged within 30 s")??;
+
+    let t_loop = Instant::now();
+    let stats = server.run(&mut world, progress).await?;
+    let loop_s = t_loop.elapsed().as_secs_f64();
+    let _ = stop_tx.send(true);
+    let mut agents = Vec::new();
+    for n in nodes {
+        match tokio::time::timeout(Duration::from_secs(10), n).await {
+            Ok(Ok(Ok((report, _)))) => agents.push(report),
+            Ok(Ok(Err(e))) => return Err(e.into()),
+            Ok(Err(e)) => return Err(format!("an agent task failed: {e}").into()),
+            Err(_) => return Err("an agent did not stop within 10 s".into()),
+        }
+    }
+    let shore = match tokio::time::timeout(Duration::from_secs(10), shore).await {
+        Ok(Ok(Ok(run))) => run,
+        Ok(Ok(Err(e))) => return Err(e.into()),
+        Ok(Err(e)) => return Err(format!("the shore task failed: {e}").into()),
+        Err(_) => return Err("the shore did not stop within 10 s".into()),
+    };
+    let alerts = std::iter::from_fn(|| reports.try_recv().ok())
+        .filter(|r| r.level != Level::Info)
+        .count();
+    drop(server);
+    for s in sessions.into_iter().chain([shore_session, tank_session]) {
+        session::close(s, CLOSE_TIMEOUT).await;
+    }
+    Ok(ZenohRun {
+        run: world.run,
+        stats,
+        agents,
+        shore,
+        shore_alerts: alerts,
+        loop_s,
+        total_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// The mission a scenario implies: each lane its scenario path from t = 0 for the scenario's
+/// duration, no deconfliction (every lane has its own copy of the tank), no lost-vehicle
+/// timeout on `state` silence (a lockstep tank outruns the shore's wall-clock timer; a lost
+/// liveliness token still counts).
+pub fn scenario_mission(
+    scenario: &Scenario,
+    lanes: &[Lane],
+    fleet: &FleetId,
+) -> Result<Mission, String> {
+    let vehicles = lanes
+        .iter()
+        .map(|lane| {
+            Ok(MissionVehicle {
+                id: lane.id.to_string(),
+                station_ne_m: None,
+                duration_s: None,
+                path: assignment(scenario, lane)?.axes,
+            })
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    let spec = MissionSpec {
+        mission: scenario.mission_id().to_string(),
+        fleet: fleet.to_string(),
+        description: format!("the paths of scenario `{}`", scenario.spec.name),
+        duration_s: scenario.spec.duration_s,
+        start_lead_s: 0.0,
+        discovery: DiscoverySpec::default(),
+        assignment: AssignmentSpec {
+            min_lead_s: 0.0,
+            ..AssignmentSpec::default()
+        },
+        monitor: MonitorSpec {
+            lost_after_s: 1e9,
+            ..MonitorSpec::default()
+        },
+        deconfliction: DeconflictionSpec {
+            strategy: Strategy::Off,
+            ..DeconflictionSpec::default()
+        },
+        vehicles,
+    };
+    Mission::from_spec(spec, &scenario.file)
+        .map_err(|p| format!("the scenario's mission: {}: {}", p.field, p.message))
+}

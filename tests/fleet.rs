@@ -6,14 +6,12 @@
 //! step waits for an event (a liveliness token, a shore report on stdout, an observed message)
 //! with a bound; none sleeps.
 
-mod support;
-
 use std::collections::BTreeMap;
 use std::time::Duration;
 
+use crate::support::*;
 use serde_json::Value;
 use shoal_link::wait_alive;
-use support::*;
 
 const VEHICLES: [&str; 4] = ["auv1", "auv2", "auv3", "auv4"];
 const MISSION: &str = "scenarios/missions/four-lirmia.toml";

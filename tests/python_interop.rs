@@ -9,14 +9,12 @@
 //! by the test, `shoal tank` at real-time pace (so a Python client has time to look) handing the
 //! scenario paths to two `shoal agent` processes.
 
-mod support;
-
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
+use crate::support::*;
 use shoal_link::wait_alive;
-use support::*;
 
 const ZENOH_PY: &str = "1.10.2";
 

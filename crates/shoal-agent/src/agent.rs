@@ -3,7 +3,7 @@
 //!
 //! It wires the pieces of this crate together: the [`ControlStack`] computes thrust toward
 //! targets; the [`Failsafe`] machine decides who sets the targets (the mission, a hold, an
-//! ascent, or nobody: thrusters at zero); a [`Mission`] is accepted or refused by the rules of
+//! ascent, or nobody: thrusters at zero); an [`Assignment`] (an accepted path) is accepted or refused by the rules of
 //! [`crate::mission`] and gives the path's targets from its start epoch on. The shell
 //! ([`crate::node`]) calls the same methods whether the loop is clocked by the tank's samples
 //! (lockstep) or by its own timer (real time): only the caller of [`Agent::control`] differs.
@@ -23,7 +23,7 @@ use shoal_msgs::{
 use crate::control::{ControlStack, Output};
 use crate::error::Error;
 use crate::failsafe::{Action, Directive, Event, Failsafe, FailsafeConfig, Observation};
-use crate::mission::{Mission, MissionConfig, Rejection, ack, nack_for};
+use crate::mission::{Assignment, MissionConfig, Rejection, ack, nack_for};
 
 /// One control step's results.
 #[derive(Debug, Clone, PartialEq)]
@@ -49,7 +49,7 @@ pub struct Agent {
     stack: ControlStack,
     failsafe: Failsafe,
     mission_config: MissionConfig,
-    mission: Option<Mission>,
+    mission: Option<Assignment>,
     directive: Directive,
     since: Since,
     /// The pose held while no path is assigned (captured at the first measurement).
@@ -108,7 +108,7 @@ impl Agent {
         &self.failsafe
     }
 
-    pub fn mission(&self) -> Option<&Mission> {
+    pub fn mission(&self) -> Option<&Assignment> {
         self.mission.as_ref()
     }
 
@@ -199,7 +199,7 @@ impl Agent {
             };
             return ack(Kind::PathAssignment, seq, Some(id), Err(&r));
         }
-        match Mission::accept(env.body, &self.mission_config, self.now_s) {
+        match Assignment::accept(env.body, &self.mission_config, self.now_s) {
             Ok(m) => {
                 self.mission = Some(m);
                 ack(Kind::PathAssignment, seq, Some(id), Ok(()))

@@ -38,4 +38,4 @@ pub use error::Error;
 pub use failsafe::{
     Action, Directive, Event, Failsafe, FailsafeConfig, Geofence, Observation, Response, State,
 };
-pub use mission::{Mission, MissionConfig, Rejection, ack, nack_for};
+pub use mission::{Assignment, MissionConfig, Rejection, ack, nack_for};

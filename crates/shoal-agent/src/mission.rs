@@ -188,13 +188,13 @@ pub fn ack(
 
 /// An accepted path assignment.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Mission {
+pub struct Assignment {
     assignment: PathAssignment,
     references: ReferenceSet,
     axes: Vec<Axis>,
 }
 
-impl Mission {
+impl Assignment {
     /// Validates `assignment` at time `now_s` against `config`.
     pub fn accept(
         assignment: PathAssignment,
@@ -469,7 +469,7 @@ mod tests {
     }
 
     fn reason(axes: PathAxes, start: f64, now: f64, c: &MissionConfig) -> (NackReason, String) {
-        let r = Mission::accept(assignment(axes, start), c, now).unwrap_err();
+        let r = Assignment::accept(assignment(axes, start), c, now).unwrap_err();
         (r.reason, r.detail)
     }
 
@@ -494,7 +494,7 @@ mod tests {
 
     #[test]
     fn accepts_the_papers_references() {
-        let m = Mission::accept(
+        let m = Assignment::accept(
             assignment(paper_paths(), 10.0),
             &MissionConfig::default(),
             9.0,
@@ -505,7 +505,7 @@ mod tests {
         assert_eq!(m.mode(10.0), AgentMode::Tracking);
         assert_eq!(m.mode(70.0), AgentMode::Done);
         // The path's own start may be a little in the past.
-        Mission::accept(
+        Assignment::accept(
             assignment(paper_paths(), 10.0),
             &MissionConfig::default(),
             10.9,
@@ -622,7 +622,7 @@ mod tests {
 
     #[test]
     fn targets_hold_outside_the_path_and_progress_reports() {
-        let m = Mission::accept(
+        let m = Assignment::accept(
             assignment(
                 PathAxes {
                     z: Some(Reference::PiecewiseLinear {

@@ -1,4 +1,5 @@
 //! `step` allocates nothing: a counting global allocator watches every law in both modes.
+//! Its own test binary: the allocator counts every thread, so no other test may run beside it.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};

@@ -408,6 +408,8 @@ mod tests {
     fn dropout_rate_matches_probability() {
         let mut cfg = SensorConfig::ideal();
         cfg.yaw_rate.dropout_probability = 0.2;
+        // A velocity reading would stand in for the gyro's r (see `sample`).
+        cfg.velocity.enabled = false;
         let mut s = SensorSuite::new(&cfg, 0.01, 9);
         let n = 10_000;
         let lost = (0..n)

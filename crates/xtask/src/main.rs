@@ -1,7 +1,8 @@
 //! `cargo xtask` — the project's automation, in Rust rather than shell (matklad's xtask pattern).
 //!
 //! - `cargo xtask test`: installs what the build and the tests need on a fresh Debian machine,
-//!   then runs `cargo fmt --check`, `cargo clippy -D warnings` and the whole test suite.
+//!   then runs `cargo fmt --check` and the whole test suite, built once with clippy's lints
+//!   (`-D warnings`) on the workspace's crates.
 //! - `cargo xtask shoal ARGS…`: installs what is needed, builds `shoal` in release mode and runs it
 //!   (e.g. `cargo xtask shoal run scenarios/paper/yaw-sine.toml --out out/yaw-sine`).
 //! - `cargo xtask setup`: only the installation step.
@@ -29,7 +30,7 @@ fn main() -> ExitCode {
                 "usage: cargo xtask <command>\n\n\
                  commands:\n  \
                  setup          install the Debian packages the build needs ({})\n  \
-                 test           setup, then cargo fmt --check, clippy -D warnings and all tests\n  \
+                 test           setup, then cargo fmt --check and all tests, built with clippy -D warnings\n  \
                  shoal ARGS...  setup, then run the release `shoal` binary with ARGS",
                 DEBIAN_PACKAGES.join(", ")
             );
@@ -100,20 +101,56 @@ fn is_root() -> bool {
         .unwrap_or(false)
 }
 
+/// fmt, then one build of everything with clippy's lints, then the tests.
+///
+/// `cargo clippy` would check every dependency a second time (check metadata is not a build):
+/// instead clippy-driver is the rustc of the workspace's own crates (`RUSTC_WORKSPACE_WRAPPER`,
+/// which is what `cargo clippy` does too) during the test build, so its lints, `-D warnings`
+/// included, come out of the one compilation the tests need. See docs/performance.md, "CI time".
 fn test() -> Result<(), String> {
     run("cargo", &["fmt", "--all", "--", "--check"])?;
-    run(
+    let driver = clippy_driver()?;
+    let lint = [
+        ("RUSTC_WORKSPACE_WRAPPER", driver.as_str()),
+        (
+            "CLIPPY_ARGS",
+            "-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__",
+        ),
+    ];
+    run_env(
         "cargo",
-        &[
-            "clippy",
-            "--workspace",
-            "--all-targets",
-            "--",
-            "-D",
-            "warnings",
-        ],
+        &["test", "--workspace", "--all-targets", "--no-run"],
+        &lint,
     )?;
-    run("cargo", &["test", "--workspace", "--no-fail-fast"])
+    run_env("cargo", &["test", "--workspace", "--no-fail-fast"], &lint)
+}
+
+/// The clippy-driver of the active toolchain.
+fn clippy_driver() -> Result<String, String> {
+    let out = Command::new("rustup")
+        .args(["which", "clippy-driver"])
+        .output()
+        .map_err(|e| format!("cannot start `rustup which clippy-driver`: {e}"))?;
+    let path = String::from_utf8_lossy(&out.stdout).trim().to_owned();
+    if out.status.success() && !path.is_empty() {
+        Ok(path)
+    } else {
+        Err("clippy is not installed for this toolchain: `rustup component add clippy`".into())
+    }
+}
+
+fn run_env(program: &str, args: &[&str], env: &[(&str, &str)]) -> Result<(), String> {
+    eprintln!("xtask: $ {program} {}", args.join(" "));
+    let status = Command::new(program)
+        .args(args)
+        .envs(env.iter().copied())
+        .status()
+        .map_err(|e| format!("cannot start `{program}`: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("`{program} {}` failed ({status})", args.join(" ")))
+    }
 }
 
 fn shoal(args: &[String]) -> Result<(), String> {

@@ -5,9 +5,7 @@
 //! regression of the laws, the signs or the discretization fails them. Run with `--nocapture`
 //! to see the numbers.
 
-mod common;
-
-use common::{Actuator, RunResult, Sim, report};
+use crate::common::{Actuator, RunResult, Sim, report};
 use nalgebra::Vector6;
 use shoal_control::reference::{
     ReferenceSet, axis, paper_depth_profile, paper_depth_sine, paper_yaw_sine,

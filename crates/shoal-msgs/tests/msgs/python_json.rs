@@ -3,8 +3,6 @@
 //! float as the shortest repr that reads back exactly, like serde_json, so f64 survives a
 //! Python client bit for bit.)
 
-mod common;
-
 use std::io::Write;
 use std::process::{Command, Stdio};
 
@@ -101,7 +99,7 @@ fn python_json_reads_and_writes_every_message_bit_exactly() {
         .collect();
     assert_eq!(lines.len(), inputs.len());
     for ((kind, original), from_python) in inputs.iter().zip(lines) {
-        let again = common::decode_reencode(*kind, from_python)
+        let again = crate::common::decode_reencode(*kind, from_python)
             .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(from_python)));
         assert_eq!(
             String::from_utf8_lossy(&again),

@@ -2,8 +2,6 @@
 //! canonical encoding it shows, every example of `shoal_msgs::examples` appears in it, and its
 //! Python snippets compile.
 
-mod common;
-
 use std::process::Command;
 
 use shoal_msgs::{Kind, examples};
@@ -32,7 +30,7 @@ fn every_json_example_is_a_canonical_message() {
             continue; // a bare reference or body fragment
         };
         let kind: Kind = serde_json::from_value(kind.clone()).unwrap();
-        let again = common::decode_reencode(kind, block.as_bytes())
+        let again = crate::common::decode_reencode(kind, block.as_bytes())
             .unwrap_or_else(|e| panic!("{e}:\n{block}"));
         let again: serde_json::Value = serde_json::from_slice(&again).unwrap();
         assert_eq!(

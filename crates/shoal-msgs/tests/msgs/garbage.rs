@@ -2,8 +2,6 @@
 //! structured garbage (deep nesting, huge numbers, wrong types, oversized payloads). Anything
 //! that does decode is a valid message (it encodes again).
 
-mod common;
-
 use proptest::prelude::*;
 use shoal_msgs::examples;
 use shoal_msgs::*;
@@ -14,7 +12,7 @@ fn any_kind() -> impl Strategy<Value = Kind> {
 
 /// Decoding either fails with an error or yields a message that encodes again.
 fn check(kind: Kind, bytes: &[u8]) -> Result<(), TestCaseError> {
-    match common::decode_reencode(kind, bytes) {
+    match crate::common::decode_reencode(kind, bytes) {
         Ok(_) => Ok(()),
         // Everything that decodes must encode; an encode error after a decode is a bug.
         Err(Error::NonFinite { .. } | Error::TooLarge { .. }) if decodes(kind, bytes) => {

@@ -1,8 +1,6 @@
 //! f64 round-trips bit-exactly through the encoding (bit-identical lockstep over Zenoh depends
 //! on it), and non-finite numbers are refused with the field named.
 
-mod common;
-
 use proptest::prelude::*;
 use shoal_msgs::*;
 
@@ -146,7 +144,7 @@ fn awkward_values_print_as_expected() {
 #[test]
 fn every_example_round_trips_canonically() {
     for e in shoal_msgs::examples::all() {
-        let again = common::decode_reencode(e.kind, &e.bytes)
+        let again = crate::common::decode_reencode(e.kind, &e.bytes)
             .unwrap_or_else(|err| panic!("{}: {err}", e.name));
         assert_eq!(again, e.bytes, "{}", e.name);
         assert!(e.key.sender_of(e.kind).is_some(), "{} on {}", e.name, e.key);

@@ -1,0 +1,7 @@
+//! The integration tests of `shoal-scenario`, in one binary (one link of its dependencies instead of
+//! one per file).
+
+mod collisions_and_open_loop;
+mod paper_scenarios;
+mod summary_schema;
+mod validation;

@@ -1,0 +1,18 @@
+//! Whole-system tests of the `shoal` binary, in one test binary (each test file used to link
+//! zenoh, rapier and the rest once more): processes on loopback, the CLI's output contracts,
+//! and interop with independent Python peers.
+//!
+//! - [`fleet`]: tank, four agents and a shore as separate processes.
+//! - [`python_interop`]: a Python eclipse-zenoh client follows and commands a fleet.
+//! - [`zenoh_transport`]: `--transport zenoh` and separate processes against `--transport direct`.
+//! - [`run_cli`], [`gains_cli`]: `shoal run` and `shoal gains` as a user calls them.
+//!
+//! They run as tests of `shoal-cli`, the package that builds the binary they start.
+
+mod support;
+
+mod fleet;
+mod gains_cli;
+mod python_interop;
+mod run_cli;
+mod zenoh_transport;

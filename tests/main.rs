@@ -6,6 +6,7 @@
 //! - [`python_interop`]: a Python eclipse-zenoh client follows and commands a fleet.
 //! - [`zenoh_transport`]: `--transport zenoh` and separate processes against `--transport direct`.
 //! - [`run_cli`], [`gains_cli`]: `shoal run` and `shoal gains` as a user calls them.
+//! - [`watchdog`]: a killed agent's vehicle stops thrusting (the tank's command watchdog).
 //!
 //! They run as tests of `shoal-cli`, the package that builds the binary they start.
 
@@ -15,4 +16,5 @@ mod fleet;
 mod gains_cli;
 mod python_interop;
 mod run_cli;
+mod watchdog;
 mod zenoh_transport;

@@ -29,7 +29,21 @@ pub trait Hardware: Send {
 
     /// Drives the thrusters with one control step's command.
     fn actuate(&mut self, step: &Step) -> impl Future<Output = Result<(), HalError>> + Send;
+
+    /// The agent is stopping (shutdown signal or abort): command neutral, then disarm, where
+    /// the backend can. The default does nothing, for backends whose other end stops by itself
+    /// when commands stop (the tank's command watchdog).
+    fn stop(&mut self) -> impl Future<Output = Result<(), HalError>> + Send {
+        async { Ok(()) }
+    }
 }
+
+// What every implementation must guarantee:
+// - `next_sample` returns readings as they were measured; a sensor that stopped reading gives
+//   `None` fields (the failsafe's sensor timeout sees them), never a repeated old value;
+// - no fresh command for a watchdog time → zero thrust, on the backend's side where it can
+//   (the tank's `command_timeout_s`; ArduSub's pilot-input failsafe on a real vehicle);
+// - `stop` leaves the thrusters at neutral.
 
 /// What clocks the control loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

@@ -14,9 +14,6 @@
 //! Errors are [`GainsError`]; the LMI being infeasible is not an error but an outcome
 //! ([`GstaLmiSolution::feasible`]).
 
-// clarabel's SDP support calls BLAS/LAPACK; this links Debian's system OpenBLAS.
-extern crate openblas_src;
-
 pub mod bbsc;
 mod conic;
 mod error;

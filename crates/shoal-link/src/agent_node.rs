@@ -274,6 +274,12 @@ impl<H: Hardware> AgentNode<H> {
             }
         };
         self.report.missed_deadlines = self.agent.missed_deadlines();
+        if stop == Stop::Shutdown {
+            self.hal
+                .stop()
+                .await
+                .map_err(|e| LinkError::Closed(e.to_string()))?;
+        }
         Ok((self.report, stop))
     }
 

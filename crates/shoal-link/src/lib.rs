@@ -1,15 +1,18 @@
 //! # shoal-link
 //!
-//! shoal over Zenoh: the imperative shell's plumbing, shared by the agent, the tank and the
-//! shore. It knows the wire protocol of [`shoal_msgs`] and Zenoh, and nothing of control or
-//! physics.
+//! shoal over Zenoh: the imperative shell of the agent and the tank, and the plumbing the shore
+//! shares. It knows the wire protocol of [`shoal_msgs`], Zenoh and the agent core's interface
+//! ([`shoal_agent::Agent`], [`shoal_agent::Hardware`]), and nothing of control laws or physics.
 //!
 //! - [`session`]: configs with explicit endpoints (loopback router and clients for in-process
 //!   fleets, files for deployments), bounded `open` and `close`.
 //! - [`typed`]: [`Outbox`], a publisher that numbers and encodes one message kind; bounded
 //!   waits for matching subscribers and liveliness tokens.
 //! - [`lockstep`]: the tank link, both ends: [`TankServer`] (the lockstep time master over a
-//!   [`World`]) and [`TankLink`] (an agent's sensors in, thrust out).
+//!   [`World`]) and [`TankLink`] (an agent's sensors in, thrust out: a [`shoal_agent::Hardware`]).
+//! - [`agent_node`]: [`AgentNode`], the agent's Zenoh shell: it owns the session and the
+//!   timers, decodes payloads through [`shoal_msgs::Inbox`], feeds the [`shoal_agent::Agent`]
+//!   and publishes what comes back, clocked by the sensor stream (lockstep) or its own timer.
 //!
 //! Every wait is bounded and fails with an error that says what it waited for.
 

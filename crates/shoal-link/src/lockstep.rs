@@ -10,8 +10,9 @@
 //! every agent answers within the deadline (generous in tests: [`TankOptions::lockstep`]).
 //!
 //! In [`Pace::RealTime`] the tank ticks on the wall clock instead (hardware in the loop):
-//! it never waits past the period and applies each vehicle's newest command, whatever tick it
-//! answers.
+//! it never waits past the period and takes each vehicle's newest command of that period,
+//! whatever tick it answers; a vehicle that sent none is passed as `None`, and the world's
+//! command watchdog stops its thrust if that lasts (`shoal_tank::TankConfig::command_timeout_s`).
 //!
 //! **Agent side** ([`TankLink`]): receives its vehicle's samples (checked by an
 //! [`Inbox`]: sender `tank`, increasing sequence numbers) and sends commands with the
@@ -210,7 +211,6 @@ impl TankServer {
         let mut stats = TankStats::default();
         let start = Instant::now();
         let period = Duration::from_secs_f64(world.period_s());
-        let mut newest: Vec<Option<Received>> = vec![None; n];
         while !world.is_done() {
             let (k, t) = (world.tick(), world.time_s());
             self.clock
@@ -297,20 +297,13 @@ impl TankServer {
                         if got[i].is_none() {
                             pending = pending.saturating_sub(1);
                         }
-                        newest[i] = Some(r.clone());
                         got[i] = Some(r);
                     }
                 }
             }
+            // A vehicle without a command this tick gets `None`: the world holds its last one
+            // until its actuators' command watchdog zeroes it (no command, no thrust).
             stats.missed_deadlines += got.iter().filter(|g| g.is_none()).count() as u64;
-            if self.options.pace == Pace::RealTime {
-                // Apply the newest command of each vehicle, however old.
-                for (g, n) in got.iter_mut().zip(&newest) {
-                    if g.is_none() {
-                        g.clone_from(n);
-                    }
-                }
-            }
             world.actuate(got).map_err(LinkError::World)?;
             stats.ticks += 1;
             progress(world.tick());

@@ -377,17 +377,8 @@ mod tests {
                 t_s: 0.0,
             },
             body: SensorSample {
-                tick: 0,
-                t_s: 0.0,
                 depth_m: Some(1.0),
-                roll_rad: None,
-                pitch_rad: None,
-                yaw_rad: None,
-                roll_rate_rad_s: None,
-                pitch_rate_rad_s: None,
-                yaw_rate_rad_s: None,
-                position_ned_m: None,
-                velocity_body_m_s: None,
+                ..SensorSample::empty(0, 0.0)
             },
         };
         inbox.accept(&key, &env, 0.0).unwrap();

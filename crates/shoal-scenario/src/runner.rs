@@ -340,29 +340,40 @@ impl Run {
             for lane in &mut w.lanes {
                 let given = it.next().flatten().and_then(|(c, r)| lane.output(c, r));
                 let a = match given {
-                    Some(a) => a,
+                    Some(a) => {
+                        let run_err = |e: shoal_tank::TankError| ScenarioError::Run {
+                            scenario: self.scenario.clone(),
+                            t_s: t,
+                            message: e.to_string(),
+                        };
+                        if lane.thrusters.is_none() {
+                            w.tank
+                                .set_wrench(lane.index, a.achieved_body)
+                                .map_err(run_err)?;
+                        } else {
+                            w.tank
+                                .set_thrust(lane.index, &a.thrust_n)
+                                .map_err(run_err)?;
+                        }
+                        a
+                    }
+                    // No command: the tank holds the last one until its command watchdog
+                    // zeroes it (`command_timeout_s`); the metrics see what it applies.
                     None => {
                         self.missed_deadlines += 1;
-                        match &lane.last {
-                            Some(a) => a.clone(),
-                            None => continue,
+                        match (&lane.last, w.tank.watchdog_since_s(lane.index)) {
+                            (None, _) => continue,
+                            (Some(last), None) => last.clone(),
+                            (Some(last), Some(_)) => Output {
+                                thrust_n: vec![0.0; last.thrust_n.len()],
+                                wrench_body: Vector6::zeros(),
+                                achieved_body: Vector6::zeros(),
+                                saturated: [false; 6],
+                                ..last.clone()
+                            },
                         }
                     }
                 };
-                let run_err = |e: shoal_tank::TankError| ScenarioError::Run {
-                    scenario: self.scenario.clone(),
-                    t_s: t,
-                    message: e.to_string(),
-                };
-                if lane.thrusters.is_none() {
-                    w.tank
-                        .set_wrench(lane.index, a.achieved_body)
-                        .map_err(run_err)?;
-                } else {
-                    w.tank
-                        .set_thrust(lane.index, &a.thrust_n)
-                        .map_err(run_err)?;
-                }
                 if let (Some(reason), None) = (&a.fault, &lane.failsafe) {
                     lane.failsafe = Some(FailsafeReport {
                         t_s: t,
@@ -399,6 +410,21 @@ impl Run {
                 t_s: t,
                 message: e.to_string(),
             })?;
+            let timeout_s = w.tank.config().command_timeout_s;
+            for lane in &mut w.lanes {
+                if let (Some(since), None) = (w.tank.watchdog_since_s(lane.index), &lane.failsafe) {
+                    tracing::warn!(
+                        "{}: no command for {timeout_s} s: thrust zeroed by the command watchdog at t = {since:.2} s",
+                        lane.id()
+                    );
+                    lane.failsafe = Some(FailsafeReport {
+                        t_s: since,
+                        reason: format!(
+                            "no command for {timeout_s} s: thrusters off (the tank's command watchdog)"
+                        ),
+                    });
+                }
+            }
             for c in w.tank.drain_collisions() {
                 self.collisions.push(CollisionReport {
                     t_s: c.t_s,

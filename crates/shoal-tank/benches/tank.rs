@@ -49,7 +49,7 @@ fn build(n: usize, spacing_m: f64, skip_idle_physics: bool) -> Tank {
     let margin = if spacing_m < 1.0 { 0.02 } else { 4.0 };
     let mut tank = Tank::new(TankConfig {
         skip_idle_physics,
-        ..TankConfig::new([extent + margin, extent + margin], 6.0)
+        ..TankConfig::new([extent + margin, extent + margin], 6.0).without_watchdog()
     })
     .unwrap();
     let vehicles = [

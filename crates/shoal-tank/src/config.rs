@@ -36,6 +36,9 @@ fn default_wall_height() -> f64 {
 fn yes() -> bool {
     true
 }
+fn default_command_timeout() -> f64 {
+    1.0
+}
 
 /// A box tank centred on the NED origin: x ∈ [−L/2, L/2], y ∈ [−W/2, W/2], water from the
 /// surface z = 0 down to the floor z = depth.
@@ -65,6 +68,12 @@ pub struct TankConfig {
     /// not depend on rapier there, so the results are the same, only faster. Default true.
     #[serde(default = "yes")]
     pub skip_idle_physics: bool,
+    /// The actuators' command watchdog, s of sim time (default 1): a vehicle whose last
+    /// thrust or wrench command is older than this gets zero thrust until the next one, so a
+    /// vehicle whose agent died stops thrusting (as ArduSub's pilot-input failsafe does).
+    /// `inf` turns it off (a physics test that holds one command).
+    #[serde(default = "default_command_timeout")]
+    pub command_timeout_s: f64,
 }
 
 impl Default for TankConfig {
@@ -78,6 +87,7 @@ impl Default for TankConfig {
             wall_height_above_surface_m: default_wall_height(),
             coupling: Coupling::default(),
             skip_idle_physics: true,
+            command_timeout_s: default_command_timeout(),
         }
     }
 }
@@ -89,6 +99,14 @@ impl TankConfig {
             size_m,
             depth_m,
             ..Self::default()
+        }
+    }
+
+    /// The same tank without the command watchdog: a command holds until the next one.
+    pub fn without_watchdog(self) -> Self {
+        Self {
+            command_timeout_s: f64::INFINITY,
+            ..self
         }
     }
 
@@ -108,6 +126,13 @@ impl TankConfig {
         positive("size_m[1]", self.size_m[1])?;
         positive("depth_m", self.depth_m)?;
         positive("substep_s", self.substep_s)?;
+        if self.command_timeout_s.is_nan() || self.command_timeout_s <= 0.0 {
+            return Err(bad(
+                "command_timeout_s",
+                self.command_timeout_s,
+                "> 0 (inf: no watchdog)",
+            ));
+        }
         positive(
             "wall_height_above_surface_m",
             self.wall_height_above_surface_m,

@@ -149,6 +149,27 @@ struct Slot {
     /// Wrench τ and environment of the last substep.
     tau: Vector6<f64>,
     env: Environment,
+    /// Sim time of the last thrust or wrench command (the command watchdog's clock).
+    last_command_s: Option<f64>,
+    /// When the watchdog last zeroed the command, until the next command.
+    watchdog_since_s: Option<f64>,
+}
+
+/// The command watchdog: a command older than `timeout_s` at `t_s` is replaced by zero thrust
+/// (or a zero wrench) until the next command.
+fn watchdog(slot: &mut Slot, timeout_s: f64, t_s: f64) {
+    let Some(last) = slot.last_command_s else {
+        return;
+    };
+    // A command set at t is still obeyed at t + timeout.
+    if slot.watchdog_since_s.is_some() || t_s - last <= timeout_s + 1e-9 {
+        return;
+    }
+    match &mut slot.actuator {
+        ActuatorState::Thrusters { commanded, .. } => commanded.fill(0.0),
+        ActuatorState::Wrench { commanded } => *commanded = Vector6::zeros(),
+    }
+    slot.watchdog_since_s = Some(t_s);
 }
 
 /// One substep's plan for one vehicle, computed before anything is committed.
@@ -464,6 +485,8 @@ impl Tank {
             inertia,
             tau: Vector6::zeros(),
             env: Environment::default(),
+            last_command_s: None,
+            watchdog_since_s: None,
         });
         Ok(VehicleIndex(index))
     }
@@ -488,6 +511,7 @@ impl Tank {
     /// Commands each thruster, N (positive along its direction). Held until the next command;
     /// saturated to the thruster's limits and lagged by its motor time constant.
     pub fn set_thrust(&mut self, idx: VehicleIndex, thrust_n: &[f64]) -> Result<(), TankError> {
+        let now = self.time_s();
         let slot = &mut self.slots[idx.0];
         let id = &slot.id;
         match &mut slot.actuator {
@@ -509,6 +533,8 @@ impl Tank {
                     });
                 }
                 commanded.copy_from_slice(thrust_n);
+                slot.last_command_s = Some(now);
+                slot.watchdog_since_s = None;
                 Ok(())
             }
             ActuatorState::Wrench { .. } => Err(TankError::Vehicle {
@@ -520,6 +546,7 @@ impl Tank {
 
     /// Commands the body wrench τ of an [`Actuator::IdealWrench`] vehicle.
     pub fn set_wrench(&mut self, idx: VehicleIndex, tau: Vector6<f64>) -> Result<(), TankError> {
+        let now = self.time_s();
         let slot = &mut self.slots[idx.0];
         match &mut slot.actuator {
             ActuatorState::Wrench { commanded } => {
@@ -530,6 +557,8 @@ impl Tank {
                     });
                 }
                 *commanded = tau;
+                slot.last_command_s = Some(now);
+                slot.watchdog_since_s = None;
                 Ok(())
             }
             ActuatorState::Thrusters { .. } => Err(TankError::Vehicle {
@@ -628,6 +657,12 @@ impl Tank {
         (!s.is_empty()).then_some(s)
     }
 
+    /// Since when the command watchdog holds the vehicle at zero thrust (no command for
+    /// `command_timeout_s`); `None` while its commands are fresh.
+    pub fn watchdog_since_s(&self, idx: VehicleIndex) -> Option<f64> {
+        self.slots[idx.0].watchdog_since_s
+    }
+
     /// Contact starts since the last call, in time order.
     pub fn drain_collisions(&mut self) -> Vec<CollisionEvent> {
         std::mem::take(&mut self.collisions)
@@ -645,6 +680,7 @@ impl Tank {
         plans.clear();
         let mut result = Ok(());
         for slot in &mut self.slots {
+            watchdog(slot, self.config.command_timeout_s, t);
             match plan(slot, &self.config, t) {
                 Ok(p) => plans.push(p),
                 Err(e) => {

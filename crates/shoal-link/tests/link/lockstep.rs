@@ -35,17 +35,8 @@ impl World for Echo {
     fn sense(&mut self) -> Vec<SensorSample> {
         (0..self.n)
             .map(|i| SensorSample {
-                tick: self.tick,
-                t_s: self.time_s(),
                 depth_m: Some(self.tick as f64 + i as f64 / 10.0),
-                roll_rad: None,
-                pitch_rad: None,
-                yaw_rad: None,
-                roll_rate_rad_s: None,
-                pitch_rate_rad_s: None,
-                yaw_rate_rad_s: None,
-                position_ned_m: None,
-                velocity_body_m_s: None,
+                ..SensorSample::empty(self.tick, self.time_s())
             })
             .collect()
     }

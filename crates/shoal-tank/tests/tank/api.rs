@@ -9,7 +9,7 @@ fn lirmia() -> Vehicle {
 }
 
 fn tank() -> Tank {
-    Tank::new(TankConfig::new([10.0, 6.0], 3.0)).unwrap()
+    Tank::new(TankConfig::new([10.0, 6.0], 3.0).without_watchdog()).unwrap()
 }
 
 fn at(x: f64, y: f64, z: f64) -> Vector6<f64> {
@@ -143,7 +143,7 @@ fn time_is_counted_in_substeps() {
     assert!(
         Tank::new(TankConfig {
             substep_s: 0.0,
-            ..TankConfig::default()
+            ..TankConfig::default().without_watchdog()
         })
         .is_err()
     );
@@ -202,4 +202,47 @@ fn sensors_see_a_noisy_version_of_the_truth() {
         .unwrap();
     let s = t.sense(b, 200, 36.0).unwrap();
     assert_eq!(s.depth_m, Some(t.true_state(b).eta[2]));
+}
+
+#[test]
+fn the_command_watchdog_zeroes_thrust_once_commands_stop_and_a_new_command_resumes() {
+    let mut t = Tank::new(TankConfig::new([10.0, 6.0], 3.0)).unwrap();
+    assert_eq!(t.config().command_timeout_s, 1.0, "on by default");
+    let a = t
+        .add_vehicle(VehicleSpec::new("a", lirmia(), at(0.0, 0.0, 1.5)))
+        .unwrap();
+    let cmd = [0.0, 0.0, 10.0, 10.0];
+    t.set_thrust(a, &cmd).unwrap();
+    t.step(1.0).unwrap();
+    assert_eq!(t.watchdog_since_s(a), None, "a command 1 s old still holds");
+    assert!(t.applied_thrust(a)[2] > 5.0);
+    // The next substep starts at 1.01 s, when the command is older than 1 s.
+    t.step(0.02).unwrap();
+    let since = t
+        .watchdog_since_s(a)
+        .expect("tripped after 1 s without a command");
+    assert!((since - 1.01).abs() < 1e-9, "{since}");
+    // The thrusters spin down with their motor lag.
+    t.step(2.0).unwrap();
+    assert!(
+        t.applied_thrust(a).iter().all(|f| f.abs() < 1e-3),
+        "{:?}",
+        t.applied_thrust(a)
+    );
+    t.set_thrust(a, &cmd).unwrap();
+    assert_eq!(t.watchdog_since_s(a), None);
+    t.step(0.5).unwrap();
+    assert!(
+        t.applied_thrust(a)[2] > 5.0,
+        "a fresh command is obeyed again"
+    );
+    // Off: a held command holds.
+    let mut off = Tank::new(TankConfig::new([10.0, 6.0], 3.0).without_watchdog()).unwrap();
+    let b = off
+        .add_vehicle(VehicleSpec::new("b", lirmia(), at(0.0, 0.0, 1.5)))
+        .unwrap();
+    off.set_thrust(b, &cmd).unwrap();
+    off.step(5.0).unwrap();
+    assert_eq!(off.watchdog_since_s(b), None);
+    assert!(off.applied_thrust(b)[2] > 5.0);
 }

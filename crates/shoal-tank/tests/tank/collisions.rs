@@ -32,7 +32,7 @@ fn head_on(coupling: Coupling, skip_idle_physics: bool) {
     let mut tank = Tank::new(TankConfig {
         coupling,
         skip_idle_physics,
-        ..TankConfig::new([20.0, 10.0], 5.0)
+        ..TankConfig::new([20.0, 10.0], 5.0).without_watchdog()
     })
     .unwrap();
     let a = tank
@@ -98,7 +98,7 @@ fn two_vehicles_driven_at_each_other_bounce() {
 /// bounce apart and do not interpenetrate.
 #[test]
 fn pitched_vehicles_meet_edge_to_edge_and_separate() {
-    let mut tank = Tank::new(TankConfig::new([20.0, 10.0], 5.0)).unwrap();
+    let mut tank = Tank::new(TankConfig::new([20.0, 10.0], 5.0).without_watchdog()).unwrap();
     let a = tank
         .add_vehicle(VehicleSpec::new(
             "a",
@@ -141,7 +141,7 @@ fn pitched_vehicles_meet_edge_to_edge_and_separate() {
 
 #[test]
 fn a_vehicle_bounces_off_the_wall_and_reports_it() {
-    let mut tank = Tank::new(TankConfig::new([6.0, 4.0], 3.0)).unwrap();
+    let mut tank = Tank::new(TankConfig::new([6.0, 4.0], 3.0).without_watchdog()).unwrap();
     // Heading east, towards the wall at y = +2 m.
     let v = tank
         .add_vehicle(VehicleSpec::new(
@@ -187,7 +187,7 @@ fn a_vehicle_bounces_off_the_wall_and_reports_it() {
 fn a_heavy_vehicle_lands_on_the_floor_and_rests() {
     let mut p = VehicleParams::builtin("lirmia3").unwrap();
     p.rigid_body.volume_m3 *= 0.97; // ≈ 10 N heavy
-    let mut tank = Tank::new(TankConfig::new([6.0, 6.0], 2.0)).unwrap();
+    let mut tank = Tank::new(TankConfig::new([6.0, 6.0], 2.0).without_watchdog()).unwrap();
     let v = tank
         .add_vehicle(VehicleSpec::new(
             "sinker",
@@ -214,7 +214,7 @@ fn a_heavy_vehicle_lands_on_the_floor_and_rests() {
 
 #[test]
 fn ideal_wrench_vehicle_collides_too() {
-    let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0)).unwrap();
+    let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0).without_watchdog()).unwrap();
     let spec = |id: &str, x: f64| VehicleSpec {
         actuator: Actuator::IdealWrench,
         initial: State::at_rest(Vector6::new(x, 0.0, 2.0, 0.0, 0.0, 0.0)),

@@ -23,7 +23,7 @@ fn bits(s: &shoal_dynamics::State) -> [u64; 12] {
 /// Six vehicles in a small tank, driven so that they hit each other and the walls, with noisy,
 /// biased, quantized, dropping sensors including the optional ones.
 fn run(seed: u64) -> Run {
-    let mut tank = Tank::new(TankConfig::new([4.0, 3.0], 2.0)).unwrap();
+    let mut tank = Tank::new(TankConfig::new([4.0, 3.0], 2.0).without_watchdog()).unwrap();
     let mut sensors = SensorConfig::default();
     sensors.position.enabled = true;
     sensors.velocity.enabled = true;

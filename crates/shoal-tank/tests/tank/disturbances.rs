@@ -13,7 +13,7 @@ fn inert(id: &str) -> Vehicle {
 }
 
 fn tank_with(id: &str, actuator: Actuator, disturbances: Vec<Disturbance>) -> (Tank, VehicleIndex) {
-    let mut tank = Tank::new(TankConfig::new([100.0, 100.0], 20.0)).unwrap();
+    let mut tank = Tank::new(TankConfig::new([100.0, 100.0], 20.0).without_watchdog()).unwrap();
     let i = tank
         .add_vehicle(VehicleSpec {
             actuator,

@@ -157,7 +157,7 @@ fn tank(coupling: Coupling, substep_s: f64, skip_idle_physics: bool) -> TankConf
         coupling,
         substep_s,
         skip_idle_physics,
-        ..TankConfig::new([200.0, 200.0], 40.0)
+        ..TankConfig::new([200.0, 200.0], 40.0).without_watchdog()
     }
 }
 
@@ -237,7 +237,7 @@ fn skipping_idle_physics_changes_nothing_in_free_motion() {
     let run = |skip: bool| {
         let mut tank = Tank::new(TankConfig {
             skip_idle_physics: skip,
-            ..TankConfig::new([100.0, 100.0], 30.0)
+            ..TankConfig::new([100.0, 100.0], 30.0).without_watchdog()
         })
         .unwrap();
         let v = Vehicle::builtin("bluerov2-heavy").unwrap();

@@ -14,7 +14,7 @@ fn neutral(id: &str) -> Vehicle {
 #[test]
 fn a_neutrally_buoyant_vehicle_at_rest_stays_put() {
     for id in ["lirmia3", "bluerov2-heavy"] {
-        let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0)).unwrap();
+        let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0).without_watchdog()).unwrap();
         let eta = Vector6::new(1.0, -2.0, 2.5, 0.0, 0.0, 0.7);
         let v = tank
             .add_vehicle(VehicleSpec::new(id, neutral(id), eta))
@@ -35,7 +35,7 @@ fn a_buoyant_vehicle_floats_at_the_surface_and_does_not_fly_out() {
     let (w, b) = (v.weight_n, v.buoyancy_n);
     let height = v.params.hull.size_m[2];
     let z_float = height * w / b - height / 2.0; // body origin at equilibrium
-    let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0)).unwrap();
+    let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0).without_watchdog()).unwrap();
     let i = tank
         .add_vehicle(VehicleSpec::new(
             "lirmia",
@@ -71,7 +71,7 @@ fn a_buoyant_vehicle_floats_at_the_surface_and_does_not_fly_out() {
 #[test]
 fn extra_buoyancy_floats_higher() {
     let float_z = |extra: f64| {
-        let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0)).unwrap();
+        let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0).without_watchdog()).unwrap();
         let i = tank
             .add_vehicle(VehicleSpec {
                 disturbances: vec![shoal_tank::Disturbance::new(
@@ -104,7 +104,7 @@ fn extra_buoyancy_floats_higher() {
 fn full_upward_thrust_cannot_lift_a_vehicle_out_of_the_water() {
     let v = Vehicle::builtin("bluerov2-heavy").unwrap();
     let up = -v.params.thrusters[4].max_reverse_n;
-    let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0)).unwrap();
+    let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0).without_watchdog()).unwrap();
     let i = tank
         .add_vehicle(VehicleSpec::new(
             "rov",
@@ -137,7 +137,7 @@ fn full_upward_thrust_cannot_lift_a_vehicle_out_of_the_water() {
 /// falls back and rests where the scaled wrench and buoyancy balance its weight.
 #[test]
 fn a_huge_ideal_wrench_breaches_then_settles_at_the_surface() {
-    let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0)).unwrap();
+    let mut tank = Tank::new(TankConfig::new([10.0, 10.0], 5.0).without_watchdog()).unwrap();
     let i = tank
         .add_vehicle(VehicleSpec {
             actuator: Actuator::IdealWrench,

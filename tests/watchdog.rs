@@ -1,6 +1,7 @@
 //! The tank's command watchdog: the vehicle of an agent killed mid-run stops thrusting within
 //! the watchdog time (`[tank] command_timeout_s`, 1 s by default) — separate processes on
-//! loopback, the tank at wall-clock pace as on a bench.
+//! loopback, the tank in lockstep with a short deadline, so that sim time, not the machine's
+//! speed, says when each command was applied.
 
 use std::time::Duration;
 
@@ -31,7 +32,8 @@ async fn a_killed_agents_vehicle_gets_zero_thrust_within_the_watchdog_time() {
             cfg,
             "--fleet",
             "lab",
-            "--realtime",
+            "--deadline-ms",
+            "250",
             "--json",
         ],
     );
@@ -86,14 +88,15 @@ async fn a_killed_agents_vehicle_gets_zero_thrust_within_the_watchdog_time() {
     let reason = auv2["failsafe"]["reason"].as_str().unwrap_or_default();
     assert!(reason.contains("command watchdog"), "{auv2}");
     let zeroed_t = auv2["failsafe"]["t_s"].as_f64().unwrap();
-    // The agent publishes its state before its thrust, at most every other tick (its state
-    // period equals the control period, so rounding can skip one): its last command came at
-    // most two periods after the last state seen. The watchdog zeroes the thrust once that
-    // command is older than 1 s, at the next substep. Sim time, not wall time.
+    // In lockstep the tank applies the command of tick k at t_k. The agent publishes its state
+    // before its thrust, at most every other tick (its state period equals the control
+    // period, so rounding can skip one), and may die between the two: its last command is for
+    // the tick of the last state seen, give or take one period (two after it). The watchdog
+    // zeroes the thrust once that command is older than 1 s, at the next substep (0.01 s).
     let delay = zeroed_t - last_state_t;
     eprintln!("watchdog: last auv2 state at t = {last_state_t} s, thrust zeroed at {zeroed_t} s");
     assert!(
-        delay > 1.0 && delay <= 1.0 + 2.0 * 0.18 + 0.02,
+        (1.01 - 0.18 - 1e-6..=1.01 + 2.0 * 0.18 + 1e-6).contains(&delay),
         "thrust zeroed {delay} s after the last state (watchdog 1 s, period 0.18 s): {auv2}"
     );
     let auv1 = vehicle("auv1");

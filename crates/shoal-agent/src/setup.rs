@@ -212,10 +212,10 @@ fn zero_gains() -> Gains {
 #[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct AutopilotOptions {
-    /// GSTA discretization: `implicit` (default) or `explicit-euler`.
+    /// GSTA discretization: `semi-implicit` (default), `implicit` or `explicit-euler`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub discretization: Option<Discretization>,
-    /// Inertia of the reduced laws: `with-added-mass` (default) or `rigid-body`.
+    /// Inertia of the reduced laws: `rigid-body` (default) or `with-added-mass`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub inertia: Option<InertiaModel>,
     /// Model terms in F(x); absent: the paper's choice per law.

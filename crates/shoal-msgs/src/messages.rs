@@ -215,32 +215,12 @@ impl SensorSample {
 
     /// True when no field carries a reading.
     pub fn is_empty(&self) -> bool {
-        let Self {
-            tick: _,
-            t_s: _,
-            depth_m,
-            roll_rad,
-            pitch_rad,
-            yaw_rad,
-            roll_rate_rad_s,
-            pitch_rate_rad_s,
-            yaw_rate_rad_s,
-            position_ned_m,
-            velocity_body_m_s,
-        } = self;
-        [
-            depth_m,
-            roll_rad,
-            pitch_rad,
-            yaw_rad,
-            roll_rate_rad_s,
-            pitch_rate_rad_s,
-            yaw_rate_rad_s,
-        ]
-        .iter()
-        .all(|x| x.is_none())
-            && position_ned_m.is_none()
-            && velocity_body_m_s.is_none()
+        let stamp_only = Self::empty(0, 0.0);
+        Self {
+            tick: 0,
+            t_s: 0.0,
+            ..*self
+        } == stamp_only
     }
 }
 

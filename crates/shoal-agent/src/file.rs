@@ -350,4 +350,25 @@ k2 = 0.02
         let e = f.setup(path).unwrap_err().to_string();
         assert!(e.contains("control") && e.contains("k1"), "{e}");
     }
+
+    #[test]
+    fn every_agent_file_the_repository_ships_is_valid() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let mut files = Vec::new();
+        for dir in ["deploy/agents", "scenarios/missions/fleet"] {
+            for e in std::fs::read_dir(root.join(dir)).unwrap() {
+                let p = e.unwrap().path();
+                let is_agent = p.extension().is_some_and(|x| x == "toml")
+                    && (dir == "deploy/agents" || p.to_string_lossy().ends_with("-agent.toml"));
+                if is_agent {
+                    files.push(p);
+                }
+            }
+        }
+        assert!(files.len() >= 4, "{files:?}");
+        for p in files {
+            let f = AgentFile::load(&p).unwrap_or_else(|e| panic!("{e}"));
+            f.setup(&p).unwrap_or_else(|e| panic!("{e}"));
+        }
+    }
 }

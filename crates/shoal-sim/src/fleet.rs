@@ -283,3 +283,97 @@ pub fn scenario_mission(
     Mission::from_spec(spec, &scenario.file)
         .map_err(|p| format!("the scenario's mission: {}: {}", p.field, p.message))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shoal_scenario::summary::Transport;
+
+    /// The yaw sine of the paper with GSTA and BBSC, shortened to 6 s, one push at 2 s.
+    const YAW_SHORT: &str = r#"
+name = "yaw-short"
+duration_s = 6.0
+control_period_s = 0.18
+seed = 3
+controllers = ["gsta", "bbsc"]
+[tank]
+size_m = [10.0, 6.0]
+depth_m = 4.0
+[[vehicles]]
+id = "lirmia"
+model = "lirmia3"
+initial = { position_m = [0.0, 0.0, 1.0], attitude_deg = [0.0, 0.0, 100.0] }
+gains.preset = "paper-table2"
+path.z = { type = "constant", value = 1.0 }
+path.yaw = { type = "sine", offset = 100.0, amplitude = 50.0, period_s = 20.0, unit = "deg" }
+[[vehicles.disturbances]]
+kind = "wrench"
+start_s = 2.0
+end_s = 2.5
+wrench_body = [0.0, 0.0, 0.0, 0.0, 0.0, 1.5]
+"#;
+
+    fn comparable(s: &shoal_scenario::RunSummary) -> String {
+        let mut v = serde_json::to_value(s).unwrap();
+        let o = v.as_object_mut().unwrap();
+        for k in ["transport", "wall_time_s", "realtime_factor"] {
+            o.remove(k);
+        }
+        v.to_string()
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn the_in_process_zenoh_fleet_equals_the_direct_run() {
+        let scenario = Scenario::parse(YAW_SHORT, Path::new("yaw-short.toml")).unwrap();
+        let mut direct = Run::new(&scenario, None).unwrap();
+        direct.run_to_end(|_, _| {}).unwrap();
+        let record = std::env::temp_dir().join(format!("shoal-sim-{}.mcap", std::process::id()));
+        let world = Run::world(&scenario, None).unwrap();
+        let zrun = run_in_process(&scenario, world, &record, |_| {})
+            .await
+            .unwrap_or_else(|e| panic!("{e}"));
+        let _ = std::fs::remove_file(&record);
+        assert_eq!(zrun.stats.missed_deadlines, 0);
+        assert_eq!(zrun.agents.len(), 2);
+        assert!(zrun.shore.recorded > 0, "the shore recorded nothing");
+        let (a, b) = (
+            comparable(&direct.summary(Transport::Direct, 0.0)),
+            comparable(&zrun.run.summary(Transport::Zenoh, 0.0)),
+        );
+        assert!(
+            a == b,
+            "zenoh disagrees with direct\ndirect: {a}\nzenoh:  {b}"
+        );
+    }
+
+    #[test]
+    fn the_scenario_mission_gives_each_lane_its_path_and_refuses_open_loop() {
+        let scenario = Scenario::parse(YAW_SHORT, Path::new("yaw-short.toml")).unwrap();
+        let lanes = scenario.lanes().unwrap();
+        let fleet = FleetId::new("t").unwrap();
+        let mission = scenario_mission(&scenario, &lanes, &fleet).unwrap();
+        let ids: Vec<String> = mission.vehicles.iter().map(|v| v.id.to_string()).collect();
+        assert_eq!(ids, ["lirmia-gsta", "lirmia-bbsc"]);
+        for lane in &lanes {
+            let v = mission
+                .vehicles
+                .iter()
+                .find(|v| v.id.as_str() == lane.id.as_str())
+                .unwrap();
+            assert_eq!(v.axes, scenario.path_assignment(lane).unwrap().axes);
+        }
+        let open = YAW_SHORT
+            .replace(r#"["gsta", "bbsc"]"#, r#"["open-loop"]"#)
+            .replace(
+                "[[vehicles.disturbances]]",
+                "open_loop = { steps = [{ t_s = 0.0, thrust_n = [0.0, 0.0, 1.0, 1.0] }] }\n[[vehicles.disturbances]]",
+            );
+        let scenario = Scenario::parse(&open, Path::new("open.toml")).unwrap();
+        let lanes = scenario.lanes().unwrap();
+        let e = scenario_mission(&scenario, &lanes, &fleet).unwrap_err();
+        assert!(
+            e.contains("open loop") && e.contains("--transport direct"),
+            "{e}"
+        );
+    }
+}

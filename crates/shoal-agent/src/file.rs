@@ -86,6 +86,184 @@ pub struct AgentFile {
 pub enum HardwareSpec {
     /// The tank world over Zenoh (`shoal tank`): samples in, thrust out.
     Tank,
+    /// ArduSub over MAVLink 2 (a BlueROV2's flight controller, or `shoal tank --mavlink`):
+    /// telemetry in, MANUAL_CONTROL out. The backend is `shoal_mavlink::MavlinkHardware`;
+    /// `docs/hardware.md` explains every field.
+    Mavlink(MavlinkSpec),
+}
+
+/// Where depth comes from on an ArduSub vehicle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DepthSource {
+    /// GLOBAL_POSITION_INT.relative_alt (mm, up positive): ArduSub's depth estimate.
+    #[default]
+    GlobalPositionInt,
+    /// VFR_HUD.alt (m, up positive).
+    VfrHud,
+    /// SCALED_PRESSURE2.press_abs (hPa, the external Bar30 sensor), with
+    /// `water_density_kg_m3` and `surface_pressure_hpa` of this file.
+    ScaledPressure2,
+}
+
+fn default_url() -> String {
+    "udpin:0.0.0.0:14550".into()
+}
+fn default_system_id() -> u8 {
+    255
+}
+fn default_component_id() -> u8 {
+    190
+}
+fn default_heartbeat_hz() -> f64 {
+    2.0
+}
+fn default_telemetry_hz() -> f64 {
+    20.0
+}
+fn default_connect_timeout() -> f64 {
+    15.0
+}
+fn default_command_timeout() -> f64 {
+    0.5
+}
+fn default_pilot_gain() -> f64 {
+    0.5
+}
+fn default_one() -> f64 {
+    1.0
+}
+fn default_density() -> f64 {
+    1000.0
+}
+fn default_surface_pressure() -> f64 {
+    1013.25
+}
+
+/// `[hardware] kind = "mavlink"`: how to reach ArduSub and how to read and drive it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MavlinkSpec {
+    /// The `mavlink` crate's address: `udpin:ADDR:PORT` (listen; what BlueOS and
+    /// mavlink-router forward to), `udpout:ADDR:PORT`, `tcpout:ADDR:PORT`,
+    /// `serial:PATH:BAUD`. `shoal agent --hardware-url` overrides it.
+    #[serde(default = "default_url")]
+    pub url: String,
+    /// Our MAVLink system id: ArduSub takes manual input only from `SYSID_MYGCS` (255).
+    #[serde(default = "default_system_id")]
+    pub system_id: u8,
+    /// Our component id (190: MAV_COMP_ID_MISSIONPLANNER, a ground station).
+    #[serde(default = "default_component_id")]
+    pub component_id: u8,
+    /// The autopilot's system id; 0 takes the first ArduSub heartbeat's.
+    #[serde(default)]
+    pub target_system: u8,
+    /// Our HEARTBEAT rate, Hz (ArduSub's GCS failsafe wants at least 1).
+    #[serde(default = "default_heartbeat_hz")]
+    pub heartbeat_hz: f64,
+    /// The rate asked for ATTITUDE and the depth message (MAV_CMD_SET_MESSAGE_INTERVAL), Hz.
+    #[serde(default = "default_telemetry_hz")]
+    pub telemetry_hz: f64,
+    /// How long to wait for the autopilot's heartbeat and each command's ack, s.
+    #[serde(default = "default_connect_timeout")]
+    pub connect_timeout_s: f64,
+    /// No command from the control loop for this long → the backend sends neutral, s.
+    #[serde(default = "default_command_timeout")]
+    pub command_timeout_s: f64,
+    /// ArduSub's pilot gain at start (`JS_GAIN_DEFAULT`, default 0.5): full stick gives this
+    /// fraction of full thrust. Must match the vehicle.
+    #[serde(default = "default_pilot_gain")]
+    pub pilot_gain: f64,
+    /// ArduSub's `JS_THR_GAIN` (default 1.0): an extra gain on throttle.
+    #[serde(default = "default_one")]
+    pub throttle_gain: f64,
+    #[serde(default)]
+    pub depth_source: DepthSource,
+    /// For `depth_source = "scaled-pressure2"`, kg/m³ (1000 fresh, 1025 sea water).
+    #[serde(default = "default_density")]
+    pub water_density_kg_m3: f64,
+    /// For `depth_source = "scaled-pressure2"`: the pressure at the surface, hPa.
+    #[serde(default = "default_surface_pressure")]
+    pub surface_pressure_hpa: f64,
+    /// Arm the vehicle at start (and disarm at stop). Off: the operator arms it.
+    #[serde(default = "default_true")]
+    pub arm: bool,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+impl Default for MavlinkSpec {
+    fn default() -> Self {
+        Self {
+            url: default_url(),
+            system_id: default_system_id(),
+            component_id: default_component_id(),
+            target_system: 0,
+            heartbeat_hz: default_heartbeat_hz(),
+            telemetry_hz: default_telemetry_hz(),
+            connect_timeout_s: default_connect_timeout(),
+            command_timeout_s: default_command_timeout(),
+            pilot_gain: default_pilot_gain(),
+            throttle_gain: default_one(),
+            depth_source: DepthSource::default(),
+            water_density_kg_m3: default_density(),
+            surface_pressure_hpa: default_surface_pressure(),
+            arm: true,
+        }
+    }
+}
+
+impl MavlinkSpec {
+    /// Checks the numbers and the address form; the error names the field (under `hardware.`).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let f = |name: &str| format!("hardware.{name}");
+        let scheme = self.url.split(':').next().unwrap_or("");
+        let parts = self.url.split(':').count();
+        if !matches!(scheme, "udpin" | "udpout" | "tcpout" | "tcpin" | "serial") || parts < 3 {
+            return Err((
+                f("url"),
+                format!(
+                    "`{}` is not a MAVLink address: udpin:ADDR:PORT, udpout:ADDR:PORT, tcpout:ADDR:PORT or serial:PATH:BAUD",
+                    self.url
+                ),
+            ));
+        }
+        for (name, v) in [
+            ("heartbeat_hz", self.heartbeat_hz),
+            ("telemetry_hz", self.telemetry_hz),
+            ("connect_timeout_s", self.connect_timeout_s),
+            ("command_timeout_s", self.command_timeout_s),
+            ("water_density_kg_m3", self.water_density_kg_m3),
+            ("surface_pressure_hpa", self.surface_pressure_hpa),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((f(name), format!("must be a finite number > 0, got {v}")));
+            }
+        }
+        if self.heartbeat_hz < 1.0 {
+            return Err((
+                f("heartbeat_hz"),
+                format!(
+                    "ArduSub's GCS failsafe needs at least 1 Hz, got {}",
+                    self.heartbeat_hz
+                ),
+            ));
+        }
+        for (name, v) in [
+            ("pilot_gain", self.pilot_gain),
+            ("throttle_gain", self.throttle_gain),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+                return Err((f(name), format!("must be in (0, 1], got {v}")));
+            }
+        }
+        if self.system_id == 0 {
+            return Err((f("system_id"), "0 is the broadcast id".into()));
+        }
+        Ok(())
+    }
 }
 
 /// The vehicle model (`[model]`).
@@ -179,6 +357,16 @@ impl AgentFile {
                 return Err(bad(field, format!("must be a finite number >= 0, got {v}")));
             }
         }
+        if let HardwareSpec::Mavlink(m) = &f.hardware {
+            m.validate()
+                .map_err(|(field, message)| bad(&field, message))?;
+            if f.timing != Timing::RealTime {
+                return Err(bad(
+                    "timing",
+                    "a MAVLink vehicle has no lockstep clock: timing = \"real-time\"".into(),
+                ));
+            }
+        }
         f.failsafe
             .validate()
             .map_err(|e| bad("failsafe", e.to_string()))?;
@@ -259,6 +447,21 @@ impl AgentFile {
             .agent(0.0)
             .map_err(|e| bad("control", e.to_string()))?;
         Ok(setup)
+    }
+
+    /// `shoal agent --hardware-url URL`: the MAVLink address instead of the file's.
+    pub fn set_hardware_url(&mut self, url: &str) -> Result<(), String> {
+        match &mut self.hardware {
+            HardwareSpec::Mavlink(m) => {
+                m.url = url.to_owned();
+                m.validate().map_err(|(field, message)| {
+                    format!("--hardware-url (`{field}`): {message}")
+                })
+            }
+            HardwareSpec::Tank => Err(
+                "--hardware-url is for [hardware] kind = \"mavlink\"; this agent file drives the tank link".into(),
+            ),
+        }
     }
 
     /// The file as TOML, every default written out (what `--print-config` shows).

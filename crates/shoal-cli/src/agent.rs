@@ -13,8 +13,8 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Args;
-use shoal_agent::Timing;
 use shoal_agent::file::{AgentFile, HardwareSpec};
+use shoal_agent::{Hardware, Timing};
 use shoal_link::session::{self, CLOSE_TIMEOUT, OPEN_TIMEOUT};
 use shoal_link::{AgentNode, NodeConfig, TankLink};
 use shoal_msgs::FleetId;
@@ -33,8 +33,13 @@ pub struct AgentArgs {
     /// of the router at tcp/127.0.0.1:7447
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
+    /// The MAVLink address of a `[hardware] kind = "mavlink"` agent, instead of the file's
+    /// `url`: udpin:ADDR:PORT (listen; what BlueOS and mavlink-router forward to),
+    /// udpout:ADDR:PORT, tcpout:ADDR:PORT or serial:PATH:BAUD
+    #[arg(long, value_name = "URL")]
+    pub hardware_url: Option<String>,
     /// Print the effective configuration (the agent file with every default written out, and
-    /// --vehicle applied) and exit
+    /// --vehicle and --hardware-url applied) and exit
     #[arg(long)]
     pub print_config: bool,
 }
@@ -66,6 +71,9 @@ pub fn run(args: &AgentArgs) -> CommandResult {
     let mut file = AgentFile::load(&args.config)?;
     let vehicle = file.vehicle_id(args.vehicle.as_deref())?;
     file.vehicle = Some(vehicle.to_string());
+    if let Some(url) = &args.hardware_url {
+        file.set_hardware_url(url)?;
+    }
     let setup = file.setup(&args.config)?;
     if args.print_config {
         print!("{}", file.to_toml());
@@ -82,15 +90,6 @@ pub fn run(args: &AgentArgs) -> CommandResult {
         .build()?;
     rt.block_on(async move {
         let session = session::open(zconfig, OPEN_TIMEOUT).await?;
-        let now = match file.timing {
-            Timing::Lockstep => 0.0,
-            Timing::RealTime => std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0.0, |d| d.as_secs_f64()),
-        };
-        let agent = setup.agent(now)?;
-        let HardwareSpec::Tank = file.hardware;
-        let hal = TankLink::declare(&session, &fleet, &vehicle, Duration::from_secs(30)).await?;
         let config = NodeConfig {
             fleet: fleet.clone(),
             vehicle: vehicle.clone(),
@@ -100,22 +99,54 @@ pub fn run(args: &AgentArgs) -> CommandResult {
             telemetry_period_s: file.telemetry_period_s,
             freshness: file.freshness,
         };
-        let node = AgentNode::declare(&session, config, agent, hal).await?;
-        eprintln!(
-            "shoal agent: {vehicle} in fleet `{fleet}` ({:?}), alive at shoal/{fleet}/{vehicle}/alive",
-            file.timing
-        );
-        let (report, stop) = node.run(shutdown_signal()).await?;
-        eprintln!(
-            "shoal agent: {vehicle} stopped ({stop:?}): {} samples, {} commands, {} paths accepted of {}, {} failsafe transitions, {} missed deadlines",
-            report.samples,
-            report.commands,
-            report.paths_accepted,
-            report.path_requests,
-            report.transitions.len(),
-            report.missed_deadlines
-        );
+        // The core is built once the hardware is up: its sensor timeout counts from then.
+        let now = || match file.timing {
+            Timing::Lockstep => 0.0,
+            Timing::RealTime => std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0.0, |d| d.as_secs_f64()),
+        };
+        let result = match &file.hardware {
+            HardwareSpec::Tank => {
+                let hal =
+                    TankLink::declare(&session, &fleet, &vehicle, Duration::from_secs(30)).await?;
+                serve(&session, config, setup.agent(now())?, hal).await
+            }
+            HardwareSpec::Mavlink(spec) => {
+                eprintln!(
+                    "shoal agent: {vehicle}: connecting to ArduSub at {}",
+                    spec.url
+                );
+                let hal = shoal_mavlink::MavlinkHardware::connect(spec, &setup.vehicle).await?;
+                serve(&session, config, setup.agent(now())?, hal).await
+            }
+        };
         session::close(session, CLOSE_TIMEOUT).await;
-        Ok::<_, Box<dyn std::error::Error>>(ExitCode::SUCCESS)
+        result
     })
+}
+
+/// Runs the agent's Zenoh node on `hal` until Ctrl-C, SIGTERM or the end of its samples.
+async fn serve<H: Hardware>(
+    session: &zenoh::Session,
+    config: NodeConfig,
+    agent: shoal_agent::Agent,
+    hal: H,
+) -> CommandResult {
+    let (fleet, vehicle, timing) = (config.fleet.clone(), config.vehicle.clone(), config.timing);
+    let node = AgentNode::declare(session, config, agent, hal).await?;
+    eprintln!(
+        "shoal agent: {vehicle} in fleet `{fleet}` ({timing:?}), alive at shoal/{fleet}/{vehicle}/alive"
+    );
+    let (report, stop) = node.run(shutdown_signal()).await?;
+    eprintln!(
+        "shoal agent: {vehicle} stopped ({stop:?}): {} samples, {} commands, {} paths accepted of {}, {} failsafe transitions, {} missed deadlines",
+        report.samples,
+        report.commands,
+        report.paths_accepted,
+        report.path_requests,
+        report.transitions.len(),
+        report.missed_deadlines
+    );
+    Ok(ExitCode::SUCCESS)
 }

@@ -39,10 +39,12 @@ enum Command {
     /// summary, or CSV, plots and report with `--out DIR`
     Run(run::RunArgs),
     /// The vehicle process: control loop, failsafes, path assignment, state and telemetry over
-    /// Zenoh (lockstep on the tank's samples or real time on its own timer)
+    /// Zenoh (lockstep on the tank's samples or real time on its own timer), on the tank link
+    /// or on ArduSub over MAVLink (a BlueROV2)
     Agent(agent::AgentArgs),
     /// The tank world as the lockstep time master over Zenoh: sensor samples out, thrust
-    /// commands in, missed deadlines counted
+    /// commands in, missed deadlines counted; or, with --mavlink, each vehicle behind a
+    /// simulated ArduSub in real time
     Tank(tank::TankArgs),
     /// The shore station: discovers the vehicles, deconflicts and assigns a mission's paths,
     /// watches the fleet and raises alerts, and records every message to an MCAP file
@@ -59,8 +61,20 @@ fn dispatch(command: &Command) -> CommandResult {
     }
 }
 
+/// Logs on stderr: `RUST_LOG` if set (e.g. `RUST_LOG=info`), else warnings, and what the
+/// MAVLink backend says about the vehicle (handshake, ArduSub's STATUSTEXT, neutral, disarm).
+fn init_logs() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,shoal_mavlink=info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    init_logs();
     match dispatch(&cli.command) {
         Ok(code) => code,
         Err(err) => {

@@ -48,6 +48,22 @@ pub enum TransportArg {
     Zenoh,
 }
 
+/// A tick progress bar on a terminal's stderr; hidden for `--json` or without a terminal.
+pub fn progress_bar(json: bool) -> ProgressBar {
+    if json || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{prefix} [{bar:40.cyan/blue}] {pos}/{len} ticks, {elapsed_precise} (eta {eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar
+}
+
 pub fn run(args: &RunArgs) -> CommandResult {
     let scenario = Scenario::load(&args.scenario)?;
     let mut run = match args.transport {
@@ -55,20 +71,9 @@ pub fn run(args: &RunArgs) -> CommandResult {
         TransportArg::Zenoh => Run::world(&scenario, args.seed)?,
     }
     .with_trace(args.out.is_some());
-    let bar = if !args.json && std::io::stderr().is_terminal() {
-        let bar = ProgressBar::with_draw_target(Some(run.n_ticks), ProgressDrawTarget::stderr());
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{prefix} [{bar:40.cyan/blue}] {pos}/{len} ticks, {elapsed_precise} (eta {eta})",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-        );
-        bar.set_prefix(scenario.spec.name.clone());
-        bar
-    } else {
-        ProgressBar::hidden()
-    };
+    let bar = progress_bar(args.json);
+    bar.set_length(run.n_ticks);
+    bar.set_prefix(scenario.spec.name.clone());
     let start = Instant::now();
     let transport = match args.transport {
         TransportArg::Direct => {

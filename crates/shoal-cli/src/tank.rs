@@ -14,11 +14,12 @@ use std::time::{Duration, Instant};
 use clap::Args;
 use shoal_link::session::{self, CLOSE_TIMEOUT, OPEN_TIMEOUT};
 use shoal_link::{Pace, TankOptions, TankServer};
-use shoal_msgs::FleetId;
+use shoal_mavlink::ardusub::PilotGain;
+use shoal_msgs::{FleetId, VehicleId};
 use shoal_scenario::Scenario;
 use shoal_scenario::runner::Run;
 use shoal_scenario::summary::Transport;
-use shoal_sim::{ScenarioWorld, assign_scenario_paths};
+use shoal_sim::{MavlinkTankOptions, ScenarioWorld, assign_scenario_paths, run_mavlink_tank};
 
 use crate::CommandResult;
 
@@ -57,6 +58,35 @@ pub struct TankArgs {
     /// `shoal agent --config DIR/<vehicle>.toml`
     #[arg(long, value_name = "DIR")]
     pub write_agent_files: Option<PathBuf>,
+    /// Expose vehicle ID as a simulated ArduSub on a MAVLink address, e.g.
+    /// `auv1=udpout:127.0.0.1:14550` toward an agent listening with `udpin:`; repeat for
+    /// every vehicle. The tank then runs in real time and the agents drive it over MAVLink
+    /// (`[hardware] kind = "mavlink"`); paths still come over Zenoh
+    #[arg(long, value_name = "ID=URL")]
+    pub mavlink: Vec<String>,
+    /// Physics tick of a MAVLink tank, ms
+    #[arg(long, value_name = "MS", default_value_t = 20)]
+    pub mavlink_tick_ms: u64,
+    /// ArduSub's FS_PILOT_TIMEOUT in a MAVLink tank: no MANUAL_CONTROL for this long → neutral
+    /// and disarm, s
+    #[arg(long, value_name = "S", default_value_t = 3.0)]
+    pub fs_pilot_timeout_s: f64,
+    /// ArduSub's JS_GAIN_DEFAULT in a MAVLink tank (the agent file's `pilot_gain` must match)
+    #[arg(long, value_name = "GAIN", default_value_t = 0.5)]
+    pub js_gain: f64,
+}
+
+/// `ID=URL` pairs of `--mavlink`.
+fn mavlink_endpoints(args: &[String]) -> Result<Vec<(VehicleId, String)>, String> {
+    args.iter()
+        .map(|a| {
+            let (id, url) = a.split_once('=').ok_or_else(|| {
+                format!("--mavlink `{a}`: expected ID=URL, e.g. auv1=udpout:127.0.0.1:14550")
+            })?;
+            let id = VehicleId::new(id.to_owned()).map_err(|e| format!("--mavlink `{a}`: {e}"))?;
+            Ok((id, url.to_owned()))
+        })
+        .collect()
 }
 
 pub fn run(args: &TankArgs) -> CommandResult {
@@ -99,6 +129,84 @@ pub fn run(args: &TankArgs) -> CommandResult {
         .worker_threads(2)
         .enable_all()
         .build()?;
+    if !args.mavlink.is_empty() {
+        if !(args.js_gain > 0.0 && args.js_gain <= 1.0) {
+            return Err(format!("--js-gain must be in (0, 1], got {}", args.js_gain).into());
+        }
+        if !(args.fs_pilot_timeout_s.is_finite() && args.fs_pilot_timeout_s > 0.0) {
+            return Err(format!(
+                "--fs-pilot-timeout-s must be a finite number > 0, got {}",
+                args.fs_pilot_timeout_s
+            )
+            .into());
+        }
+        if args.mavlink_tick_ms == 0 {
+            return Err("--mavlink-tick-ms must be at least 1".into());
+        }
+        let options = MavlinkTankOptions {
+            endpoints: mavlink_endpoints(&args.mavlink)?,
+            tick_s: args.mavlink_tick_ms as f64 / 1000.0,
+            pilot_timeout_s: args.fs_pilot_timeout_s,
+            gain: PilotGain {
+                gain: args.js_gain,
+                throttle_gain: 1.0,
+            },
+            startup_timeout: options.startup_timeout,
+            assign_paths: !args.no_assign_paths,
+        };
+        return rt.block_on(async move {
+            let session = session::open(zconfig, OPEN_TIMEOUT).await?;
+            for (id, url) in &options.endpoints {
+                eprintln!("shoal tank: `{id}` is a simulated ArduSub on {url}");
+            }
+            eprintln!(
+                "shoal tank: fleet `{fleet}`, waiting for {}",
+                lanes.iter().map(|l| l.id.as_str()).collect::<Vec<_>>().join(", ")
+            );
+            let start = Instant::now();
+            let bar = crate::run::progress_bar(args.json);
+            let out = run_mavlink_tank(&session, &fleet, &scenario, run, &options, |k, n| {
+                bar.set_length(n);
+                bar.set_position(k);
+            })
+            .await;
+            bar.finish_and_clear();
+            session::close(session, CLOSE_TIMEOUT).await;
+            let out = out?;
+            for (id, v) in &out.vehicles {
+                eprintln!(
+                    "shoal tank: `{id}` over MAVLink: {} GCS heartbeats, {} MANUAL_CONTROL ({} ignored), {} commands, armed {}, mode {}{}",
+                    v.gcs_heartbeats,
+                    v.manual_controls,
+                    v.ignored_manual_controls,
+                    v.commands,
+                    v.armed,
+                    v.custom_mode,
+                    if v.failsafes.is_empty() {
+                        String::new()
+                    } else {
+                        format!(", failsafes: {}", v.failsafes.join("; "))
+                    }
+                );
+            }
+            eprintln!(
+                "shoal tank: {} ticks of {} ms in {:.2} s, {} late",
+                out.run.tick(),
+                args.mavlink_tick_ms,
+                out.loop_s,
+                out.late_ticks
+            );
+            let summary = out
+                .run
+                .summary(Transport::Mavlink, start.elapsed().as_secs_f64());
+            if args.json {
+                println!("{}", serde_json::to_string(&summary)?);
+            } else {
+                crate::run::print_table(&summary);
+            }
+            Ok::<_, Box<dyn std::error::Error>>(ExitCode::SUCCESS)
+        });
+    }
     rt.block_on(async move {
         let session = session::open(zconfig, OPEN_TIMEOUT).await?;
         let mut world = ScenarioWorld::new(run);
@@ -109,8 +217,15 @@ pub fn run(args: &TankArgs) -> CommandResult {
         );
         server.wait_for_agents().await?;
         if !args.no_assign_paths {
-            assign_scenario_paths(&session, &fleet, &scenario, &lanes, options.startup_timeout)
-                .await?;
+            assign_scenario_paths(
+                &session,
+                &fleet,
+                &scenario,
+                &lanes,
+                options.startup_timeout,
+                (0.0, 0.0),
+            )
+            .await?;
         }
         let start = Instant::now();
         let stats = server.run(&mut world, |_| {}).await?;

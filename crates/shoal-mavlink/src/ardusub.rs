@@ -230,17 +230,83 @@ impl Mixer {
     }
 }
 
-/// The body wrench (X, Y, Z, N) a full input on one axis gives at gain 1, per direction: what
-/// the agent scales its wrench by.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// One axis's wrench as a function of its input alone (the others neutral), sampled: what
+/// ArduSub's mixer and the thrusters' curves give, deadband and asymmetry included.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AxisMap {
+    /// Inputs from −1 to 1.
+    pub input: Vec<f64>,
+    /// The wrench component each gives (N or N·m), non-decreasing.
+    pub wrench: Vec<f64>,
+}
+
+impl AxisMap {
+    const SAMPLES: usize = 801;
+
+    fn of(f: impl Fn(f64) -> f64) -> Self {
+        let input: Vec<f64> = (0..Self::SAMPLES)
+            .map(|k| -1.0 + 2.0 * k as f64 / (Self::SAMPLES - 1) as f64)
+            .collect();
+        let mut wrench: Vec<f64> = input.iter().map(|&n| f(n)).collect();
+        // Monotone by construction; keep it so against rounding.
+        for k in 1..wrench.len() {
+            wrench[k] = wrench[k].max(wrench[k - 1]);
+        }
+        Self { input, wrench }
+    }
+
+    /// The wrench of a full positive input.
+    pub fn max(&self) -> f64 {
+        self.wrench.last().copied().unwrap_or(0.0)
+    }
+
+    /// The wrench of a full negative input (≤ 0).
+    pub fn min(&self) -> f64 {
+        self.wrench.first().copied().unwrap_or(0.0)
+    }
+
+    /// The input that gives wrench `w`: inverse interpolation, past the thrusters' deadband
+    /// (any `w` ≠ 0 starts where thrust starts), clamped to ±1.
+    pub fn input_for(&self, w: f64) -> f64 {
+        if !w.is_finite() || w == 0.0 {
+            return 0.0;
+        }
+        if w >= self.max() {
+            return 1.0;
+        }
+        if w <= self.min() {
+            return -1.0;
+        }
+        let (xs, ys) = (&self.input, &self.wrench);
+        let interp = |a: usize, b: usize| {
+            let (ya, yb) = (ys[a], ys[b]);
+            if yb == ya {
+                xs[b]
+            } else {
+                xs[a] + (w - ya) / (yb - ya) * (xs[b] - xs[a])
+            }
+        };
+        if w > 0.0 {
+            // The first sample at or past w, and the one before it.
+            let k = ys.partition_point(|&y| y < w).max(1);
+            interp(k - 1, k)
+        } else {
+            // The last sample at or below w, and the one after it.
+            let k = ys.partition_point(|&y| y <= w).min(ys.len() - 1).max(1);
+            interp(k - 1, k)
+        }
+    }
+}
+
+/// Per axis (forward X, lateral Y, throttle, yaw N), the wrench its input gives at gain 1:
+/// what the agent inverts to turn a body wrench into inputs.
+#[derive(Debug, Clone, PartialEq)]
 pub struct WrenchLimits {
-    /// Per axis (forward X, lateral Y, heave Z down, yaw N): the magnitude at full positive
-    /// input and at full negative input (N or N·m).
-    pub forward_n: [f64; 2],
-    pub lateral_n: [f64; 2],
-    /// `[0]`: full throttle *down* (+Z), `[1]`: full throttle up (−Z).
-    pub heave_n: [f64; 2],
-    pub yaw_n_m: [f64; 2],
+    pub forward: AxisMap,
+    pub lateral: AxisMap,
+    /// Throttle up is −Z: this map gives −Z (N, up positive).
+    pub throttle: AxisMap,
+    pub yaw: AxisMap,
 }
 
 impl WrenchLimits {
@@ -249,62 +315,44 @@ impl WrenchLimits {
         let wrench = |i: Inputs| -> Vector6<f64> {
             thrusters.wrench(&DVector::from_vec(mixer.thrust_n(thrusters, &i)))
         };
-        let pair = |f: &dyn Fn(f64) -> Inputs, k: usize, s: f64| {
-            [(wrench(f(s))[k]).abs(), (wrench(f(-s))[k]).abs()]
-        };
         Self {
-            forward_n: pair(
-                &|v| Inputs {
+            forward: AxisMap::of(|v| {
+                wrench(Inputs {
                     forward: v,
                     ..Inputs::default()
-                },
-                0,
-                1.0,
-            ),
-            lateral_n: pair(
-                &|v| Inputs {
+                })[0]
+            }),
+            lateral: AxisMap::of(|v| {
+                wrench(Inputs {
                     lateral: v,
                     ..Inputs::default()
-                },
-                1,
-                1.0,
-            ),
-            heave_n: pair(
-                &|v| Inputs {
+                })[1]
+            }),
+            throttle: AxisMap::of(|v| {
+                -wrench(Inputs {
                     throttle: v,
                     ..Inputs::default()
-                },
-                2,
-                -1.0,
-            ),
-            yaw_n_m: pair(
-                &|v| Inputs {
+                })[2]
+            }),
+            yaw: AxisMap::of(|v| {
+                wrench(Inputs {
                     yaw: v,
                     ..Inputs::default()
-                },
-                5,
-                1.0,
-            ),
+                })[5]
+            }),
         }
     }
 
-    /// The inputs (−1…1, clamped) that ask for the body wrench `w` (X, Y, Z, N used; roll and
-    /// pitch moments are not MANUAL_CONTROL's to give and are dropped).
+    /// The inputs (−1…1) that ask for the body wrench `w`, axis by axis (X, Y, Z, N; roll and
+    /// pitch moments are not MANUAL_CONTROL's to give and are dropped). Exact for one axis at
+    /// a time and for heave with yaw (different thrusters); a combination of surge, sway and
+    /// yaw shares the horizontal thrusters and is only approximately linear in them.
     pub fn inputs(&self, w: &Vector6<f64>) -> Inputs {
-        let scale = |v: f64, lim: [f64; 2]| -> f64 {
-            let l = if v >= 0.0 { lim[0] } else { lim[1] };
-            if l > 0.0 && v.is_finite() {
-                (v / l).clamp(-1.0, 1.0)
-            } else {
-                0.0
-            }
-        };
         Inputs {
-            forward: scale(w[0], self.forward_n),
-            lateral: scale(w[1], self.lateral_n),
-            // Throttle up is −Z.
-            throttle: -scale(w[2], self.heave_n),
-            yaw: scale(w[5], self.yaw_n_m),
+            forward: self.forward.input_for(w[0]),
+            lateral: self.lateral.input_for(w[1]),
+            throttle: self.throttle.input_for(-w[2]),
+            yaw: self.yaw.input_for(w[5]),
             roll: 0.0,
             pitch: 0.0,
         }
@@ -405,32 +453,41 @@ mod tests {
     }
 
     #[test]
-    fn a_wrench_round_trips_through_manual_control_where_not_saturated() {
+    fn heave_and_yaw_come_out_as_asked_deadband_included() {
         let set = heavy();
         let m = Mixer::vectored_6dof(&set);
         let limits = WrenchLimits::of(&m, &set);
         let g = PilotGain::default();
-        // Half of what half gain allows: in range, outside the T200 deadband.
-        let w = Vector6::new(
-            0.2 * limits.forward_n[0] * 0.5,
-            0.0,
-            -0.3 * limits.heave_n[1] * 0.5,
-            0.0,
-            0.0,
-            0.4 * limits.yaw_n_m[0] * 0.5,
+        // From a fraction of a newton (inside the T200 deadband if scaled linearly) to
+        // what half gain allows, both signs.
+        for (z, n) in [(0.3, -0.05), (-2.0, 0.4), (15.0, -3.0), (-40.0, 6.0)] {
+            let w = Vector6::new(0.0, 0.0, z, 0.0, 0.0, n);
+            let mc = manual_control_for(&w, &limits, &g);
+            assert!(mc.in_range(), "{mc:?}");
+            let got = set.wrench(&DVector::from_vec(m.thrust_n(&set, &g.inputs(&mc))));
+            // One MANUAL_CONTROL unit is the resolution.
+            let unit_z = limits.throttle.max() / 500.0 / g.gain;
+            let unit_n = limits.yaw.max() / 1000.0 / g.gain;
+            assert!((got[2] - z).abs() <= 2.0 * unit_z, "{w} -> {mc:?} -> {got}");
+            assert!((got[5] - n).abs() <= 2.0 * unit_n, "{w} -> {mc:?} -> {got}");
+        }
+    }
+
+    #[test]
+    fn past_half_gain_the_sticks_saturate_in_range() {
+        let set = heavy();
+        let m = Mixer::vectored_6dof(&set);
+        let limits = WrenchLimits::of(&m, &set);
+        let w = Vector6::new(1e4, -1e4, 1e4, 0.0, 0.0, f64::NAN);
+        let mc = manual_control_for(&w, &limits, &PilotGain::default());
+        assert_eq!(
+            mc,
+            ManualControl {
+                x: 1000,
+                y: -1000,
+                z: 0,
+                r: 0
+            }
         );
-        let mc = manual_control_for(&w, &limits, &g);
-        assert!(mc.in_range());
-        let back = limits.inputs(&w);
-        let seen = g.inputs(&mc);
-        assert!(
-            (seen.forward - back.forward).abs() < 2e-3,
-            "{seen:?} {back:?}"
-        );
-        assert!(
-            (seen.throttle - back.throttle).abs() < 2e-3,
-            "{seen:?} {back:?}"
-        );
-        assert!((seen.yaw - back.yaw).abs() < 2e-3, "{seen:?} {back:?}");
     }
 }

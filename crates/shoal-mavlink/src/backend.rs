@@ -364,7 +364,17 @@ impl MavlinkHardware {
     /// Sends a COMMAND_LONG (resent every second while unanswered) and waits for its
     /// COMMAND_ACK; anything but ACCEPTED is an error naming `what`.
     async fn command(&mut self, cmd: MavCmd, p: [f32; 3], what: &str) -> Result<(), HalError> {
-        let deadline = Instant::now() + self.timeout();
+        self.command_within(cmd, p, what, self.timeout()).await
+    }
+
+    async fn command_within(
+        &mut self,
+        cmd: MavCmd,
+        p: [f32; 3],
+        what: &str,
+        timeout: Duration,
+    ) -> Result<(), HalError> {
+        let deadline = Instant::now() + timeout;
         let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
             param1: p[0],
             param2: p[1],
@@ -404,9 +414,9 @@ impl MavlinkHardware {
             attempt += 1;
             if Instant::now() >= deadline {
                 return Err(err(format!(
-                    "{what}: no COMMAND_ACK for {cmd:?} from system {} within {} s ({attempt} tries){}",
+                    "{what}: no COMMAND_ACK for {cmd:?} from system {} within {:.1} s ({attempt} tries){}",
                     self.target.0,
-                    self.spec.connect_timeout_s,
+                    timeout.as_secs_f64(),
                     self.recent_texts()
                 )));
             }

@@ -285,6 +285,15 @@ impl Run {
         })
     }
 
+    /// Ticks of `tick_s` instead of the scenario's control period, for the same duration: a
+    /// tank whose vehicles run their own loops (MAVLink vehicles at their autopilot's pace).
+    pub fn with_tick_s(mut self, tick_s: f64) -> Self {
+        let duration_s = self.n_ticks as f64 * self.period_s;
+        self.period_s = tick_s;
+        self.n_ticks = (duration_s / tick_s).round() as u64;
+        self
+    }
+
     /// Whether to keep every tick's [`TraceRow`] (on by default; off saves memory in long tests).
     pub fn with_trace(mut self, on: bool) -> Self {
         self.record_trace = on;

@@ -30,6 +30,8 @@ pub struct RunSummary {
 pub enum Transport {
     Direct,
     Zenoh,
+    /// The tank's vehicles behind ArduSub-like MAVLink endpoints (`shoal tank --mavlink`).
+    Mavlink,
 }
 
 /// A contact that began between two bodies.

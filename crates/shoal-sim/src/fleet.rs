@@ -33,19 +33,23 @@ fn assignment(scenario: &Scenario, lane: &Lane) -> Result<shoal_msgs::PathAssign
 }
 
 /// Assigns each lane its scenario path by the `path` query, as a shore would (sender
-/// `shore`, start epoch 0, the scenario's duration), and requires every ack: `shoal tank`
-/// without a shore.
+/// `shore`, the scenario's duration), and requires every ack: `shoal tank` without a shore.
+/// `epoch_s` is the fleet time of the tank's t = 0 (the path's start epoch): 0 when the
+/// tank's clock is the fleet clock (lockstep agents), the Unix time the run starts for
+/// agents on the wall clock (MAVLink vehicles); `now_s` stamps the requests.
 pub async fn assign_scenario_paths(
     session: &Session,
     fleet: &FleetId,
     scenario: &Scenario,
     lanes: &[Lane],
     timeout: Duration,
+    (epoch_s, now_s): (f64, f64),
 ) -> Result<(), String> {
     let mut seq = Sequencer::new(NodeId::shore());
     for lane in lanes {
-        let body = assignment(scenario, lane)?;
-        let bytes = encode(&seq.next(0.0), &body).map_err(|e| e.to_string())?;
+        let mut body = assignment(scenario, lane)?;
+        body.start_epoch_s += epoch_s;
+        let bytes = encode(&seq.next(now_s), &body).map_err(|e| e.to_string())?;
         let key = Key::vehicle(fleet, &lane.id, VehicleTopic::Path).to_string();
         let ack = query_ack(session, &key, bytes, timeout).await?;
         if !ack.accepted {

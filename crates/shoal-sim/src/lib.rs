@@ -11,13 +11,17 @@
 //!   one process (tank, one agent per lane, a shore, each with its own loopback session);
 //!   [`fleet::scenario_mission`], the shore mission a scenario implies; and
 //!   [`fleet::assign_scenario_paths`], `shoal tank` assigning the paths itself.
+//! - [`mavlink`]: [`mavlink::run_mavlink_tank`], `shoal tank --mavlink`: every vehicle behind
+//!   an ArduSub-like MAVLink endpoint, in real time.
 //!
 //! The agents here are the same core as in `--transport direct` (built by
 //! `Scenario::agent_setup`, assigned `Scenario::path_assignment`); only the transport differs,
 //! which is why the two give bit-identical metrics.
 
 pub mod fleet;
+pub mod mavlink;
 pub mod world;
 
 pub use fleet::{ZenohRun, assign_scenario_paths, query_ack, run_in_process, scenario_mission};
+pub use mavlink::{MavlinkRun, MavlinkTankOptions, run_mavlink_tank};
 pub use world::ScenarioWorld;

@@ -70,6 +70,7 @@ pub fn markdown(
         match summary.transport {
             crate::summary::Transport::Direct => "direct",
             crate::summary::Transport::Zenoh => "zenoh",
+            crate::summary::Transport::Mavlink => "mavlink",
         },
         summary.missed_deadlines,
     );

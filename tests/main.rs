@@ -7,6 +7,8 @@
 //! - [`zenoh_transport`]: `--transport zenoh` and separate processes against `--transport direct`.
 //! - [`run_cli`], [`gains_cli`]: `shoal run` and `shoal gains` as a user calls them.
 //! - [`watchdog`]: a killed agent's vehicle stops thrusting (the tank's command watchdog).
+//! - [`mavlink`]: the agent on ArduSub over MAVLink: a pymavlink stand-in, and a BlueROV2 in
+//!   the tank behind a simulated ArduSub.
 //!
 //! They run as tests of `shoal-cli`, the package that builds the binary they start.
 
@@ -14,6 +16,7 @@ mod support;
 
 mod fleet;
 mod gains_cli;
+mod mavlink;
 mod python_interop;
 mod run_cli;
 mod watchdog;

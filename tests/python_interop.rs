@@ -3,91 +3,20 @@
 //! Every sample it receives (state, telemetry, clock, failsafe, the ack) must carry the Zenoh
 //! encoding `application/json`.
 //!
-//! The test installs what it needs itself: a virtual environment under `target/python-venv`
-//! with `eclipse-zenoh==1.10.2` from PyPI (kept for later runs), so `cargo xtask test` on a
-//! fresh machine needs only `python3` with its `venv` module. The fleet: a router session owned
+//! The test installs what it needs itself ([`python_venv`]: a virtual environment under
+//! `target/python-venv` with pinned `eclipse-zenoh` and `pymavlink` from PyPI, kept for later
+//! runs), so `cargo xtask test` on a fresh machine needs only `python3` with its `venv` module. The fleet: a router session owned
 //! by the test, `shoal tank` at real-time pace (so a Python client has time to look) handing the
 //! scenario paths to two `shoal agent` processes.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Duration;
 
 use crate::support::*;
 use shoal_link::wait_alive;
 
-const ZENOH_PY: &str = "1.10.2";
-
-fn run(cmd: &mut Command, what: &str) -> String {
-    let out = cmd
-        .output()
-        .unwrap_or_else(|e| panic!("{what}: cannot start: {e}"));
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(
-        out.status.success(),
-        "{what} failed ({}):\n{text}",
-        out.status
-    );
-    text
-}
-
-/// `target/python-venv` with eclipse-zenoh at the pinned version; created or fixed if needed.
-fn venv() -> PathBuf {
-    let target = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .parent()
-        .expect("target dir")
-        .to_path_buf();
-    let venv = target.join("python-venv");
-    let python = venv.join("bin/python");
-    let version = |p: &Path| {
-        Command::new(p)
-            .args([
-                "-c",
-                "import importlib.metadata as m; print(m.version('eclipse-zenoh'))",
-            ])
-            .output()
-            .ok()
-            .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
-    };
-    if version(&python).as_deref() == Some(ZENOH_PY) {
-        return python;
-    }
-    let system = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
-    run(
-        Command::new(&system)
-            .args(["-m", "venv", "--clear"])
-            .arg(&venv),
-        "creating the Python venv",
-    );
-    run(
-        Command::new(venv.join("bin/pip")).args([
-            "install",
-            "--quiet",
-            "--disable-pip-version-check",
-            "--timeout",
-            "60",
-            "--retries",
-            "3",
-            &format!("eclipse-zenoh=={ZENOH_PY}"),
-        ]),
-        "pip install eclipse-zenoh",
-    );
-    assert_eq!(
-        version(&python).as_deref(),
-        Some(ZENOH_PY),
-        "eclipse-zenoh not importable after install"
-    );
-    python
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_python_client_follows_the_fleet_and_commands_it() {
-    let python = venv();
+    let python = python_venv();
     let dir = scratch("python-interop");
     let router = Router::open().await;
     let client = client_config(&dir, "client", router.port);

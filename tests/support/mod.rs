@@ -34,6 +34,82 @@ pub fn repo() -> PathBuf {
         .expect("repo root")
 }
 
+/// The Python packages of the interop tests, pinned.
+pub const PYTHON_PACKAGES: &[(&str, &str)] =
+    &[("eclipse-zenoh", "1.10.2"), ("pymavlink", "2.4.50")];
+
+fn run_checked(cmd: &mut Command, what: &str) {
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("{what}: cannot start: {e}"));
+    assert!(
+        out.status.success(),
+        "{what} failed ({}):\n{}{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// `target/python-venv` with [`PYTHON_PACKAGES`] installed from PyPI (created or fixed if
+/// needed, once per test binary even when tests ask at the same time); its `python`.
+pub fn python_venv() -> PathBuf {
+    static LOCK: Mutex<()> = Mutex::new(());
+    let _one_at_a_time = LOCK.lock().unwrap_or_else(|p| p.into_inner());
+    let target = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .parent()
+        .expect("target dir")
+        .to_path_buf();
+    let venv = target.join("python-venv");
+    let python = venv.join("bin/python");
+    let installed = |p: &Path| {
+        let check = PYTHON_PACKAGES
+            .iter()
+            .map(|(name, v)| format!("m.version('{name}') == '{v}'"))
+            .collect::<Vec<_>>()
+            .join(" and ");
+        Command::new(p)
+            .args([
+                "-c",
+                &format!("import importlib.metadata as m, sys; sys.exit(0 if {check} else 1)"),
+            ])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if installed(&python) {
+        return python;
+    }
+    if !python.exists() {
+        let system = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+        run_checked(
+            Command::new(&system)
+                .args(["-m", "venv", "--clear"])
+                .arg(&venv),
+            "creating the Python venv",
+        );
+    }
+    let pins: Vec<String> = PYTHON_PACKAGES
+        .iter()
+        .map(|(name, v)| format!("{name}=={v}"))
+        .collect();
+    run_checked(
+        Command::new(venv.join("bin/pip"))
+            .args([
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+                "--timeout",
+                "60",
+                "--retries",
+                "3",
+            ])
+            .args(&pins),
+        "pip install of the interop tests' packages",
+    );
+    assert!(installed(&python), "{pins:?} not importable after install");
+    python
+}
+
 /// A fresh directory for one test's files, under cargo's target tmp dir.
 pub fn scratch(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()));

@@ -224,7 +224,7 @@ impl<H: Hardware> AgentNode<H> {
                 s = self.hal.next_sample() => match s {
                     Ok(Some(s)) => self.on_sample(s).await?,
                     Ok(None) => break Stop::SensorsClosed,
-                    Err(e) => return Err(LinkError::Closed(e.to_string())),
+                    Err(e) => return Err(LinkError::Hardware(e)),
                 },
                 _ = timer.tick(), if realtime => {
                     let now = wall_s();
@@ -275,10 +275,7 @@ impl<H: Hardware> AgentNode<H> {
         };
         self.report.missed_deadlines = self.agent.missed_deadlines();
         if stop == Stop::Shutdown {
-            self.hal
-                .stop()
-                .await
-                .map_err(|e| LinkError::Closed(e.to_string()))?;
+            self.hal.stop().await?;
         }
         Ok((self.report, stop))
     }
@@ -302,10 +299,7 @@ impl<H: Hardware> AgentNode<H> {
         // State before thrust: in lockstep the thrust lets the tank's clock move on, and a
         // shore judging silence by that clock must not see the clock overtake the state.
         self.status(t_s).await?;
-        self.hal
-            .actuate(&step)
-            .await
-            .map_err(|e| LinkError::Closed(e.to_string()))?;
+        self.hal.actuate(&step).await?;
         self.report.commands += 1;
         self.publish(step.transitions).await
     }

@@ -22,6 +22,9 @@ pub enum LinkError {
     /// The other side went away (a channel or subscriber closed).
     #[error("{0}: the link is closed")]
     Closed(String),
+    /// The agent's hardware failed (its message says what and where).
+    #[error(transparent)]
+    Hardware(#[from] shoal_agent::HalError),
     /// The lockstep world refused a step.
     #[error("world: {0}")]
     World(String),

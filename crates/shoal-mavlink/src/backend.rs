@@ -538,12 +538,21 @@ impl Hardware for MavlinkHardware {
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
         if self.spec.arm {
-            self.command(
+            // Bounded well inside a service manager's stop timeout.
+            let within = self.timeout().min(Duration::from_secs(3));
+            self.command_within(
                 MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
                 [0.0, 0.0, 0.0],
                 "disarming",
+                within,
             )
-            .await?;
+            .await
+            .map_err(|e| {
+                err(format!(
+                    "{}; the vehicle may still be armed (neutral sticks were sent; ArduSub's FS_PILOT_INPUT disarms it)",
+                    e.0
+                ))
+            })?;
         }
         tracing::info!(
             "MAVLink: neutral sent{}",

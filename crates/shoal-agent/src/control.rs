@@ -104,7 +104,8 @@ impl Held {
     }
 }
 
-/// A thrust programme: piecewise constant from each step's `t_s` on (no feedback).
+/// A thrust programme: piecewise constant from each step's `t_s` on (no feedback). Times
+/// count from the agent's start (`AgentSetup::agent`'s `now_s`: 0 in a tank scenario).
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct OpenLoopProgram {

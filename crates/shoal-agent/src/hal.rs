@@ -1,8 +1,8 @@
 //! The hardware abstraction: where samples come from and where thrust goes.
 //!
-//! [`Hardware`] is all the agent's shell needs of a vehicle. The tank link over Zenoh
-//! (`shoal_link::TankLink`) is one implementation; a real vehicle's drivers would be another,
-//! and the tests use an in-memory one. The agent's logic does not know which it drives. The
+//! [`Hardware`] is all the agent's shell needs of a vehicle. Two implementations: the tank
+//! link over Zenoh (`shoal_link::TankLink`) and ArduSub over MAVLink
+//! (`shoal_mavlink::MavlinkHardware`, a BlueROV2); `docs/hardware.md` says how to add one. The agent's logic does not know which it drives. The
 //! trait names no async runtime: a backend brings its own I/O, the shell
 //! (`shoal_link::AgentNode`) polls it.
 
@@ -38,12 +38,14 @@ pub trait Hardware: Send {
     }
 }
 
-// What every implementation must guarantee:
+// What every implementation must guarantee (docs/hardware.md, "Writing a backend"):
 // - `next_sample` returns readings as they were measured; a sensor that stopped reading gives
-//   `None` fields (the failsafe's sensor timeout sees them), never a repeated old value;
+//   `None` fields or no sample at all (the failsafe's sensor timeout sees it), never a
+//   repeated old value;
 // - no fresh command for a watchdog time → zero thrust, on the backend's side where it can
-//   (the tank's `command_timeout_s`; ArduSub's pilot-input failsafe on a real vehicle);
-// - `stop` leaves the thrusters at neutral.
+//   (the tank's `command_timeout_s`; the MAVLink backend's `command_timeout_s` → neutral
+//   sticks; ArduSub's FS_PILOT_INPUT when the agent is killed);
+// - `stop` leaves the thrusters at neutral (and disarmed where the backend armed them).
 
 /// What clocks the control loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

@@ -276,6 +276,12 @@ pub struct AgentSetup {
 impl AgentSetup {
     /// The control stack (checks the autopilot's configuration against the vehicle).
     pub fn stack(&self) -> Result<ControlStack, Error> {
+        self.stack_from(0.0)
+    }
+
+    /// The stack of an agent started at `start_s`: an open-loop programme's step times count
+    /// from then (0 in lockstep; the start's Unix time for a real-time agent).
+    fn stack_from(&self, start_s: f64) -> Result<ControlStack, Error> {
         let thrusters = match self.actuator {
             Actuator::Thrusters => Some(ThrusterSet::from_params(&self.vehicle.thrusters)),
             Actuator::IdealWrench => None,
@@ -287,14 +293,20 @@ impl AgentSetup {
                     .map_err(|e| Error::config("control", e.to_string()))?;
                 ControlStack::new(autopilot, thrusters)
             }
-            LawSetup::OpenLoop(program) => ControlStack::open_loop(program.clone(), thrusters),
+            LawSetup::OpenLoop(program) => {
+                let mut program = program.clone();
+                for step in &mut program.steps {
+                    step.t_s += start_s;
+                }
+                ControlStack::open_loop(program, thrusters)
+            }
         })
     }
 
     /// The agent core at `now_s`, nothing assigned yet.
     pub fn agent(&self, now_s: f64) -> Result<Agent, Error> {
         Agent::new(
-            self.stack()?,
+            self.stack_from(now_s)?,
             self.failsafe.clone(),
             self.mission.clone(),
             now_s,

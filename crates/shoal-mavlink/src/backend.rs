@@ -522,6 +522,10 @@ impl Hardware for MavlinkHardware {
 
     async fn actuate(&mut self, step: &Step) -> Result<(), HalError> {
         let mc = ardusub::manual_control_for(&step.output.achieved_body, &self.limits, &self.gain);
+        tracing::debug!(
+            "MANUAL_CONTROL {mc:?} for wrench {:?}",
+            step.output.achieved_body.as_slice()
+        );
         self.send(&manual_control(mc, self.target.0)).await?;
         *self.last_command.lock().await = Instant::now();
         Ok(())

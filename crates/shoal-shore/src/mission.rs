@@ -592,15 +592,18 @@ path.z = { kind = "piecewise-linear", knots = [[0.0, 1.0], [30.0, 2.0]] }
 
     #[test]
     fn shipped_missions_load() {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/missions");
-        let mut n = 0;
-        for entry in std::fs::read_dir(&dir).unwrap() {
-            let path = entry.unwrap().path();
-            if path.extension().is_some_and(|e| e == "toml") {
-                Mission::load(&path).unwrap_or_else(|e| panic!("{e}"));
-                n += 1;
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        for dir in ["scenarios/missions", "deploy/missions"] {
+            let dir = root.join(dir);
+            let mut n = 0;
+            for entry in std::fs::read_dir(&dir).unwrap() {
+                let path = entry.unwrap().path();
+                if path.extension().is_some_and(|e| e == "toml") {
+                    Mission::load(&path).unwrap_or_else(|e| panic!("{e}"));
+                    n += 1;
+                }
             }
+            assert!(n > 0, "no mission in {}", dir.display());
         }
-        assert!(n > 0, "no mission in {}", dir.display());
     }
 }

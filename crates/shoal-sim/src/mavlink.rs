@@ -47,7 +47,7 @@ pub struct MavlinkRun {
     pub run: Run,
     /// Per vehicle, in lane order.
     pub vehicles: Vec<(VehicleId, SimVehicleStats)>,
-    /// Wall time of the loop, s.
+    /// Wall time of the loop (from the paths' start), s.
     pub loop_s: f64,
     /// Ticks that ran late and were caught up.
     pub late_ticks: u64,
@@ -135,7 +135,7 @@ pub async fn run_mavlink_tank(
     let tick = Duration::from_secs_f64(options.tick_s);
     let mut every = tokio::time::interval_at(start.max(Instant::now()).into(), tick);
     let mut late_ticks = 0;
-    let loop_start = Instant::now();
+    let loop_start = start.max(Instant::now());
     while !run.is_done() {
         let due = every.tick().await;
         if due.elapsed() > tick {

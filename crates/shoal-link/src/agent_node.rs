@@ -207,10 +207,36 @@ impl<H: Hardware> AgentNode<H> {
     }
 
     /// Runs until `shutdown` completes or the sensors close; returns what it did.
+    /// Whatever ends it — the shutdown future, the sensors closing, an error — the hardware
+    /// is stopped last (`Hardware::stop`: neutral, then disarm where the backend can).
     pub async fn run(
         mut self,
         shutdown: impl std::future::Future<Output = ()>,
     ) -> Result<(NodeReport, Stop), LinkError> {
+        let result = self.serve(shutdown).await;
+        self.report.missed_deadlines = self.agent.missed_deadlines();
+        let stopped = self.hal.stop().await;
+        let v = &self.config.vehicle;
+        match (result, stopped) {
+            (Ok(stop), Ok(())) => Ok((self.report, stop)),
+            // The link is gone: the stop could not reach the vehicle; its own watchdog acts.
+            (Ok(Stop::SensorsClosed), Err(e)) => {
+                tracing::warn!("{v}: the hardware link closed; stopping it failed: {e}");
+                Ok((self.report, Stop::SensorsClosed))
+            }
+            (Ok(_), Err(e)) => Err(e.into()),
+            (Err(e), Ok(())) => Err(e),
+            (Err(e), Err(s)) => {
+                tracing::error!("{v}: stopping the hardware after `{e}` failed too: {s}");
+                Err(e)
+            }
+        }
+    }
+
+    async fn serve(
+        &mut self,
+        shutdown: impl std::future::Future<Output = ()>,
+    ) -> Result<Stop, LinkError> {
         let realtime = self.config.timing == Timing::RealTime;
         let period = Duration::from_secs_f64(self.config.period_s.max(1e-3));
         let mut timer = tokio::time::interval(period);
@@ -273,11 +299,7 @@ impl<H: Hardware> AgentNode<H> {
                 },
             }
         };
-        self.report.missed_deadlines = self.agent.missed_deadlines();
-        if stop == Stop::Shutdown {
-            self.hal.stop().await?;
-        }
-        Ok((self.report, stop))
+        Ok(stop)
     }
 
     async fn on_sample(&mut self, s: SensorSample) -> Result<(), LinkError> {

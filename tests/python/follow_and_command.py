@@ -18,6 +18,7 @@ exits 1. Every wait is bounded.
 """
 
 import json
+import random
 import sys
 import threading
 import time
@@ -146,13 +147,15 @@ def main():
 
     target = vehicles[0]
     seq = 0
+    # This client's session (docs/protocol.md §4): sequence numbers are guarded per session.
+    boot = random.getrandbits(52) | 1
 
     def command(what):
         nonlocal seq
         seq += 1
         with cond:
             t_s = clock["t_s"]
-        return {"v": 1, "kind": "command", "sender": "shore", "seq": seq, "t_s": t_s,
+        return {"v": 1, "kind": "command", "sender": "shore", "boot": boot, "seq": seq, "t_s": t_s,
                 "body": {"command": what}}
 
     # hold, as a query: the reply is an ack.

@@ -145,7 +145,7 @@ impl From<Violation> for Rejection {
 pub fn nack_for(err: &MsgError) -> Rejection {
     let reason = match err {
         MsgError::VersionMismatch { .. } => NackReason::Version,
-        MsgError::Replayed { .. } => NackReason::Replayed,
+        MsgError::Replayed { .. } | MsgError::SequenceJump { .. } => NackReason::Replayed,
         MsgError::Stale { .. } | MsgError::FromFuture { .. } => NackReason::Stale,
         MsgError::WrongSender { .. } => NackReason::WrongSender,
         MsgError::NonFinite { .. } => NackReason::NonFinite,

@@ -27,7 +27,7 @@ pub struct ShoreArgs {
     /// The mission file (TOML), e.g. scenarios/missions/two-lirmia.toml
     #[arg(long, value_name = "FILE")]
     pub mission: PathBuf,
-    /// A Zenoh configuration (JSON5, e.g. deploy/zenoh/agent-client.json5, a client of a router); default: a client
+    /// A Zenoh configuration (JSON5, e.g. deploy/zenoh/shore-client.json5); default: a client
     /// of the router at tcp/127.0.0.1:7447
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,

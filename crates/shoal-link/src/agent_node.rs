@@ -289,11 +289,9 @@ impl<H: Hardware> AgentNode<H> {
                 },
                 s = self.shore_alive.recv_async() => if let Ok(s) = s {
                     let now = self.now_s();
+                    // A restarted shore is a new session of its own (`boot`): nothing here
+                    // resets the sequence guards (a forged token must not).
                     let alive = s.kind() == SampleKind::Put;
-                    if alive {
-                        // A restarted shore counts its sequence numbers from 1 again.
-                        self.inbox.forget(shoal_msgs::SHORE);
-                    }
                     let tr = self.agent.on_shore_alive(alive, now);
                     self.publish(tr).await?;
                 },

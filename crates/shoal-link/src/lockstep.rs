@@ -27,7 +27,7 @@ use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use shoal_msgs::{
-    Clock, ControlReport, FleetId, Inbox, Key, NodeId, SensorSample, TANK, TankTopic,
+    Clock, ClockGuard, ControlReport, FleetId, Inbox, Key, NodeId, SensorSample, TankTopic,
     ThrustCommand, VehicleId, VehicleTopic, keys,
 };
 use zenoh::Session;
@@ -318,6 +318,7 @@ pub struct TankLink {
     sensors: Subscriber<FifoChannelHandler<Sample>>,
     thrust: Outbox<ThrustCommand>,
     inbox: Inbox,
+    clock: ClockGuard,
     matched: bool,
     match_timeout: Duration,
     /// Samples refused so far.
@@ -349,6 +350,7 @@ impl TankLink {
             sensors,
             thrust,
             inbox: Inbox::new(fleet.clone()).with_roster([vehicle.clone()]),
+            clock: ClockGuard::new(),
             matched: false,
             match_timeout,
             refused: 0,
@@ -356,18 +358,26 @@ impl TankLink {
     }
 
     /// The next valid sample; `None` when the subscriber closed. Refused payloads are logged
-    /// and skipped. A sample numbered 1 starts a new tank run: the sequence guard is reset.
+    /// and skipped. A new tank run is a new session of the tank's (`boot`): its samples count
+    /// from 1 on their own.
     pub async fn next_sample(&mut self) -> Result<Option<SensorSample>, LinkError> {
         loop {
             let Ok(sample) = self.sensors.recv_async().await else {
                 return Ok(None);
             };
             let (key, bytes) = key_and_payload(&sample);
-            if shoal_msgs::decode::<SensorSample>(&bytes).is_ok_and(|e| e.header.seq == 1) {
-                self.inbox.forget(TANK);
-            }
-            match self.inbox.receive::<SensorSample>(&key, &bytes, 0.0) {
-                Ok(env) => return Ok(Some(env.body)),
+            let checked = self
+                .inbox
+                .receive::<SensorSample>(&key, &bytes, 0.0)
+                .map_err(|e| e.to_string())
+                .and_then(|env| {
+                    // The samples are the lockstep clock: forward only, by plausible steps.
+                    let (tick, t_s) = (env.body.tick, env.body.t_s);
+                    self.clock.accept(env.header.boot, tick, t_s)?;
+                    Ok(env.body)
+                });
+            match checked {
+                Ok(s) => return Ok(Some(s)),
                 Err(e) => {
                     self.refused += 1;
                     tracing::warn!("agent: refused a sensor sample: {e}");

@@ -124,3 +124,23 @@ pub async fn close(session: Session, timeout: Duration) -> bool {
         Ok(Ok(()))
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::load_config;
+    use std::path::Path;
+
+    #[test]
+    fn every_shipped_zenoh_config_loads() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/zenoh");
+        let mut n = 0;
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "json5") {
+                load_config(&p).unwrap_or_else(|e| panic!("{e}"));
+                n += 1;
+            }
+        }
+        assert!(n >= 5, "{n} configs in {}", dir.display());
+    }
+}

@@ -12,6 +12,7 @@ use shoal_msgs::*;
 fn header() -> Header {
     Header {
         sender: NodeId::tank(),
+        boot: 4_503_599_627_370_495,
         seq: 43,
         t_s: 7.56,
     }

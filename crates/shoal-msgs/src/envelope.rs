@@ -115,7 +115,12 @@ message!(
 #[derive(Debug, Clone, PartialEq)]
 pub struct Header {
     pub sender: NodeId,
-    /// Strictly increasing per sender and key, starting at 1 (see [`crate::SequenceGuard`]).
+    /// The sender's session: a random number its [`Sequencer`] draws when it starts (below 2⁵³, so that every JSON reader keeps it exact). Sequence numbers are guarded per
+    /// session, so a restarted sender counts from 1 again and a forged session cannot block
+    /// the real one ([`crate::SequenceGuard`]). 0: not given (simple clients may omit it).
+    pub boot: u64,
+    /// Strictly increasing per sender, session and key, starting at 1 (see
+    /// [`crate::SequenceGuard`]).
     pub seq: u64,
     /// Fleet time the message refers to, s: the tank's sim time in lockstep (as on the `clock`
     /// key), Unix time in real-time deployments.
@@ -129,11 +134,17 @@ pub struct Envelope<M> {
     pub body: M,
 }
 
+fn is_zero(v: &u64) -> bool {
+    *v == 0
+}
+
 #[derive(Serialize)]
 struct WireOut<'a, M> {
     v: u32,
     kind: Kind,
     sender: &'a str,
+    #[serde(skip_serializing_if = "is_zero")]
+    boot: u64,
     seq: u64,
     t_s: f64,
     body: &'a M,
@@ -145,6 +156,8 @@ struct WireIn<M> {
     v: u64,
     kind: Kind,
     sender: NodeId,
+    #[serde(default)]
+    boot: u64,
     seq: u64,
     t_s: f64,
     body: M,
@@ -187,6 +200,7 @@ pub fn encode_into<M: Message>(buf: &mut Vec<u8>, header: &Header, body: &M) -> 
         v: PROTOCOL_VERSION,
         kind: M::KIND,
         sender: header.sender.as_str(),
+        boot: header.boot,
         seq: header.seq,
         t_s: header.t_s,
         body,
@@ -247,6 +261,7 @@ pub fn decode<M: Message>(bytes: &[u8]) -> Result<Envelope<M>, Error> {
     Ok(Envelope {
         header: Header {
             sender: wire.sender,
+            boot: wire.boot,
             seq: wire.seq,
             t_s: wire.t_s,
         },
@@ -276,10 +291,23 @@ fn diagnose(expected: Kind, bytes: &[u8], e: serde_json::Error) -> Error {
     }
 }
 
-/// Numbers one publisher's messages: one per sender and key, `seq` starting at 1.
+/// A fresh session id: random, non-zero, below 2⁵³ (exact in any JSON reader). From the
+/// standard library's random hash keys (new ones at every call): no clock, no extra
+/// dependency.
+pub fn new_boot_id() -> u64 {
+    use std::hash::{BuildHasher, Hasher};
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u64(u64::from(std::process::id()));
+    (h.finish() & ((1 << 53) - 1)).max(1)
+}
+
+/// Numbers one publisher's messages: one per sender and key, `seq` starting at 1, under a
+/// session id of its own ([`new_boot_id`]): a sender that starts again (a new process, or a
+/// new node in the same process) is a new session.
 #[derive(Debug, Clone)]
 pub struct Sequencer {
     sender: NodeId,
+    boot: u64,
     next_seq: u64,
 }
 
@@ -287,6 +315,7 @@ impl Sequencer {
     pub fn new(sender: NodeId) -> Self {
         Self {
             sender,
+            boot: new_boot_id(),
             next_seq: 1,
         }
     }
@@ -297,6 +326,7 @@ impl Sequencer {
         self.next_seq = self.next_seq.saturating_add(1);
         Header {
             sender: self.sender.clone(),
+            boot: self.boot,
             seq,
             t_s,
         }
@@ -314,6 +344,7 @@ mod tests {
     fn header() -> Header {
         Header {
             sender: NodeId::shore(),
+            boot: 0,
             seq: 7,
             t_s: 12.5,
         }

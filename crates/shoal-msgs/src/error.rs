@@ -84,6 +84,19 @@ pub enum Error {
         seq: u64,
         last: u64,
     },
+    /// The sequence number leaps further ahead than any real loss of messages explains (a
+    /// forged message trying to block the sender's later ones).
+    #[error(
+        "`{kind}` from `{sender}` on `{key}`: sequence number {seq} leaps more than {max_jump} past {last} (refused: no sender loses that many)"
+    )]
+    SequenceJump {
+        kind: Kind,
+        sender: String,
+        key: String,
+        seq: u64,
+        last: u64,
+        max_jump: u64,
+    },
     /// The timestamp is too old.
     #[error(
         "`{kind}` from `{sender}` on `{key}`: stamped t = {t_s} s, {age_s} s old at t = {now_s} s (limit {max_age_s} s)"

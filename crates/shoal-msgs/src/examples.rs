@@ -19,7 +19,13 @@ pub fn vehicle() -> VehicleId {
 }
 
 fn header(sender: NodeId, seq: u64, t_s: f64) -> Header {
-    Header { sender, seq, t_s }
+    // Examples carry no session id (`boot` is optional on the wire).
+    Header {
+        sender,
+        boot: 0,
+        seq,
+        t_s,
+    }
 }
 
 pub fn sensor_sample() -> SensorSample {

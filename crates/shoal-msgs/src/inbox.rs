@@ -13,42 +13,115 @@ use crate::error::Error;
 use crate::id::{FleetId, VehicleId};
 use crate::keys::Key;
 
-/// Refuses non-increasing sequence numbers from one sender on one key.
+/// Refuses non-increasing sequence numbers from one sender on one key, per sender session.
 ///
-/// The first message is accepted whatever its `seq`; after that `seq` must strictly increase.
-/// Gaps are fine (lost or filtered messages). When a sender restarts it starts again at 1:
-/// the receiver calls [`SequenceGuard::reset`] when the sender's liveliness token reappears.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+/// Each message carries its sender's session id (`boot`, drawn when the process starts). In
+/// a session the first message is accepted whatever its `seq`; after that `seq` must
+/// strictly increase (gaps are fine: lost or filtered messages). A new session (a restarted
+/// sender) counts on its own from its first message, so nothing resets guards from outside —
+/// no liveliness token, real or forged — and a forged session's huge `seq` blocks only
+/// itself. The last [`SequenceGuard::SESSIONS`] sessions are remembered: a replay of one of
+/// them is refused; an older one's replay is stale by then (the receiver's freshness check).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct SequenceGuard {
-    last: Option<u64>,
+    /// (session, last accepted seq), oldest first.
+    sessions: Vec<(u64, u64)>,
+}
+
+/// Why a [`SequenceGuard`] refused a sequence number; both carry the session's last one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SeqRefusal {
+    /// Not after the last one: stale or replayed.
+    NotAfter(u64),
+    /// More than [`SequenceGuard::MAX_JUMP`] past it.
+    Leap(u64),
 }
 
 impl SequenceGuard {
+    /// Sessions remembered per key.
+    pub const SESSIONS: usize = 8;
+    /// The largest step between two accepted numbers of one session: 2²⁰ ≈ 10⁶ lost
+    /// messages (an hour's partition of a 50 Hz stream is 180 000). Further is a forgery.
+    pub const MAX_JUMP: u64 = 1 << 20;
+
     pub fn new() -> Self {
         Self::default()
     }
 
-    /// Would `seq` be accepted? On refusal, returns the last accepted sequence number.
-    pub fn check(&self, seq: u64) -> Result<(), u64> {
-        match self.last {
-            Some(last) if seq <= last => Err(last),
+    /// Would `seq` of session `boot` be accepted?
+    pub fn check(&self, boot: u64, seq: u64) -> Result<(), SeqRefusal> {
+        match self.sessions.iter().find(|(b, _)| *b == boot) {
+            Some(&(_, last)) if seq <= last => Err(SeqRefusal::NotAfter(last)),
+            Some(&(_, last)) if seq - last > Self::MAX_JUMP => Err(SeqRefusal::Leap(last)),
             _ => Ok(()),
         }
     }
 
-    /// Accepts `seq` if it is after the last one.
-    pub fn accept(&mut self, seq: u64) -> Result<(), u64> {
-        self.check(seq)?;
-        self.last = Some(seq);
+    /// Accepts `seq` of session `boot` if it is after that session's last one (and not by
+    /// more than [`SequenceGuard::MAX_JUMP`]).
+    pub fn accept(&mut self, boot: u64, seq: u64) -> Result<(), SeqRefusal> {
+        self.check(boot, seq)?;
+        if let Some(i) = self.sessions.iter().position(|(b, _)| *b == boot) {
+            self.sessions.remove(i);
+        } else if self.sessions.len() == Self::SESSIONS {
+            self.sessions.remove(0);
+        }
+        self.sessions.push((boot, seq));
         Ok(())
     }
 
+    /// The last accepted `seq` of the most recently heard session.
     pub fn last(&self) -> Option<u64> {
-        self.last
+        self.sessions.last().map(|&(_, s)| s)
+    }
+}
+
+/// Fleet time from the tank (`clock` messages, lockstep sensor samples): it only runs forward,
+/// by plausible steps, within one tank session. A new session (a new tank run, its `boot`)
+/// starts it again.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ClockGuard {
+    /// (session, tick, t_s) of the last accepted time.
+    last: Option<(u64, u64, f64)>,
+}
+
+impl ClockGuard {
+    /// The largest forward step of fleet time between two accepted messages, s: far more
+    /// than a tank's tick or a lost burst of them, far less than "every vehicle is lost".
+    pub const MAX_STEP_S: f64 = 60.0;
+
+    pub fn new() -> Self {
+        Self::default()
     }
 
-    pub fn reset(&mut self) {
-        self.last = None;
+    /// Accepts time `t_s` at tick `tick` of tank session `boot`, or says why not.
+    pub fn accept(&mut self, boot: u64, tick: u64, t_s: f64) -> Result<f64, String> {
+        if !t_s.is_finite() {
+            return Err(format!("fleet time {t_s} is not a number"));
+        }
+        if let Some((b, last_tick, last_t)) = self.last
+            && b == boot
+        {
+            if t_s < last_t || tick < last_tick {
+                return Err(format!(
+                    "fleet time runs backwards: t = {t_s} s (tick {tick}) after t = {last_t} s (tick {last_tick})"
+                ));
+            }
+            if t_s - last_t > Self::MAX_STEP_S {
+                return Err(format!(
+                    "fleet time leaps {:.1} s (from {last_t} s to {t_s} s; at most {} s)",
+                    t_s - last_t,
+                    Self::MAX_STEP_S
+                ));
+            }
+        }
+        self.last = Some((boot, tick, t_s));
+        Ok(t_s)
+    }
+
+    /// The last accepted fleet time.
+    pub fn now_s(&self) -> Option<f64> {
+        self.last.map(|(_, _, t)| t)
     }
 }
 
@@ -109,15 +182,6 @@ impl Inbox {
     pub fn admit(&mut self, vehicle: VehicleId) {
         if let Some(r) = &mut self.roster {
             r.insert(vehicle);
-        }
-    }
-
-    /// Forgets the sequence numbers of every stream `sender` publishes: called when a node's
-    /// liveliness token disappears, so that after a restart it may count from 1 again.
-    pub fn forget(&mut self, sender: &str) {
-        for (kind, by_key) in &mut self.guards {
-            by_key
-                .retain(|key, _| Key::parse(key).is_ok_and(|k| k.sender_of(*kind) != Some(sender)));
         }
     }
 
@@ -227,14 +291,25 @@ impl Inbox {
             Some(g) => g,
             None => by_key.entry(key.to_owned()).or_default(),
         };
+        let seq = env.header.seq;
         guard
-            .accept(env.header.seq)
-            .map_err(|last| Error::Replayed {
-                kind,
-                sender: sender.to_owned(),
-                key: key.to_owned(),
-                seq: env.header.seq,
-                last,
+            .accept(env.header.boot, seq)
+            .map_err(|refusal| match refusal {
+                SeqRefusal::NotAfter(last) => Error::Replayed {
+                    kind,
+                    sender: sender.to_owned(),
+                    key: key.to_owned(),
+                    seq,
+                    last,
+                },
+                SeqRefusal::Leap(last) => Error::SequenceJump {
+                    kind,
+                    sender: sender.to_owned(),
+                    key: key.to_owned(),
+                    seq,
+                    last,
+                    max_jump: SequenceGuard::MAX_JUMP,
+                },
             })
     }
 }
@@ -251,9 +326,14 @@ mod tests {
     }
 
     fn cmd(sender: &str, seq: u64, t_s: f64) -> Vec<u8> {
+        cmd_of(sender, 7, seq, t_s)
+    }
+
+    fn cmd_of(sender: &str, boot: u64, seq: u64, t_s: f64) -> Vec<u8> {
         encode(
             &Header {
                 sender: NodeId::new(sender).unwrap(),
+                boot,
                 seq,
                 t_s,
             },
@@ -267,13 +347,53 @@ mod tests {
     #[test]
     fn guard_refuses_replays_and_allows_gaps() {
         let mut g = SequenceGuard::new();
-        assert_eq!(g.accept(5), Ok(()));
-        assert_eq!(g.accept(5), Err(5));
-        assert_eq!(g.accept(4), Err(5));
-        assert_eq!(g.accept(9), Ok(()));
+        use SeqRefusal::*;
+        assert_eq!(g.accept(1, 5), Ok(()));
+        assert_eq!(g.accept(1, 5), Err(NotAfter(5)));
+        assert_eq!(g.accept(1, 4), Err(NotAfter(5)));
+        assert_eq!(g.accept(1, 9), Ok(()));
         assert_eq!(g.last(), Some(9));
-        g.reset();
-        assert_eq!(g.accept(1), Ok(()));
+        // A restarted sender: a new session counts from 1.
+        assert_eq!(g.accept(2, 1), Ok(()));
+        assert_eq!(g.last(), Some(1));
+        // The old session's replays stay refused.
+        assert_eq!(g.accept(1, 9), Err(NotAfter(9)));
+        // A leap no loss explains is refused and does not move the guard.
+        assert_eq!(g.accept(1, 9 + SequenceGuard::MAX_JUMP + 1), Err(Leap(9)));
+        assert_eq!(g.accept(1, 9 + SequenceGuard::MAX_JUMP), Ok(()));
+    }
+
+    #[test]
+    fn fleet_time_only_runs_forward_by_plausible_steps() {
+        let mut c = ClockGuard::new();
+        assert_eq!(c.accept(1, 0, 0.0), Ok(0.0));
+        assert_eq!(c.accept(1, 10, 1.8), Ok(1.8));
+        let back = c.accept(1, 9, 1.62).unwrap_err();
+        assert!(back.contains("backwards"), "{back}");
+        let leap = c.accept(1, 11, 1e12).unwrap_err();
+        assert!(leap.contains("leaps"), "{leap}");
+        assert!(c.accept(1, 11, f64::NAN).is_err());
+        assert_eq!(c.now_s(), Some(1.8), "refusals leave it where it was");
+        // A new tank run starts again at 0.
+        assert_eq!(c.accept(2, 0, 0.0), Ok(0.0));
+    }
+
+    #[test]
+    fn a_forged_huge_seq_blocks_only_its_own_session() {
+        let mut g = SequenceGuard::new();
+        assert_eq!(g.accept(100, 3), Ok(()));
+        // Into the real session: refused.
+        assert_eq!(g.accept(100, u64::MAX), Err(SeqRefusal::Leap(3)));
+        // As a session of its own: it blocks only itself.
+        assert_eq!(g.accept(666, u64::MAX), Ok(()));
+        assert_eq!(g.accept(666, 1), Err(SeqRefusal::NotAfter(u64::MAX)));
+        assert_eq!(g.accept(100, 4), Ok(()), "the real sender goes on");
+        // A flood of forged sessions pushes the real one out of memory at worst: its next
+        // message then opens it again (a replay of it is stale by then: freshness).
+        for b in 0..(SequenceGuard::SESSIONS as u64 + 1) {
+            g.accept(1000 + b, u64::MAX).unwrap();
+        }
+        assert_eq!(g.accept(100, 5), Ok(()));
     }
 
     #[test]
@@ -297,10 +417,9 @@ mod tests {
         inbox
             .receive::<Command>(k1, &cmd("shore", 2, 0.0), 0.0)
             .unwrap();
-        // The shore restarted: after forgetting it, seq 1 is fine again.
-        inbox.forget("shore");
+        // The shore restarted: a new session, seq 1 is fine again.
         inbox
-            .receive::<Command>(k1, &cmd("shore", 1, 0.0), 0.0)
+            .receive::<Command>(k1, &cmd_of("shore", 8, 1, 0.0), 0.0)
             .unwrap();
     }
 
@@ -373,6 +492,7 @@ mod tests {
         let mut env = Envelope {
             header: Header {
                 sender: NodeId::tank(),
+                boot: 1,
                 seq: 1,
                 t_s: 0.0,
             },

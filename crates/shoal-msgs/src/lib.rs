@@ -39,11 +39,11 @@ pub mod validate;
 
 pub use envelope::{
     Envelope, Header, Kind, MAX_PAYLOAD_BYTES, Message, PROTOCOL_VERSION, Sequencer, decode,
-    encode, encode_into,
+    encode, encode_into, new_boot_id,
 };
 pub use error::{Error, IdRole};
 pub use id::{FleetId, MissionId, NodeId, SHORE, TANK, VehicleId};
-pub use inbox::{Freshness, Inbox, SequenceGuard};
+pub use inbox::{ClockGuard, Freshness, Inbox, SeqRefusal, SequenceGuard};
 pub use keys::{Key, ShoreTopic, TankTopic, VehicleTopic};
 pub use messages::*;
 pub use reference::{Axis, PathAxes, Reference, SplineBoundary};

@@ -194,6 +194,7 @@ pub async fn run(
         ClockSource::Tank => options.initial_fleet_t_s,
         ClockSource::Wall => Some(wall_s()),
     };
+    let mut clock = shoal_msgs::ClockGuard::new();
     // Events that came before the first clock message (tank time only).
     let mut held: VecDeque<Event> = VecDeque::new();
     let mut received = 0u64;
@@ -219,9 +220,18 @@ pub async fn run(
                         if options.clock == ClockSource::Tank
                             && key == clock_key
                             && let Ok(env) = decode::<Clock>(&payload)
-                            && env.body.t_s.is_finite()
                         {
-                            fleet_t = Some(fleet_t.map_or(env.body.t_s, |t| t.max(env.body.t_s)));
+                            // Only the tank's, only forward, by plausible steps (a forged
+                            // clock leaping ahead would make every vehicle look lost).
+                            let accepted = if env.header.sender.as_str() != shoal_msgs::TANK {
+                                Err(format!("sent by `{}`, not the tank", env.header.sender))
+                            } else {
+                                clock.accept(env.header.boot, env.body.tick, env.body.t_s)
+                            };
+                            match accepted {
+                                Ok(t) => fleet_t = Some(fleet_t.map_or(t, |f| f.max(t))),
+                                Err(why) => tracing::warn!("shore: refused a clock message: {why}"),
+                            }
                         }
                         events.push(Event::Sample { key, payload });
                     }

@@ -511,8 +511,7 @@ impl Shore {
                 self.reassign(&vehicle, out);
             }
         } else {
-            // A restarted agent counts from 1 again.
-            self.inbox.forget(vehicle.as_str());
+            // A restarted agent is a new session (`boot`) and counts from 1 on its own.
             if !entry.lost {
                 entry.lost = true;
                 entry.times_lost += 1;

@@ -50,6 +50,8 @@ fn v(id: &str) -> VehicleId {
 struct Harness {
     shore: Shore,
     seq: std::collections::HashMap<String, u64>,
+    /// Each vehicle's session id (a restart draws a new one).
+    boots: std::collections::HashMap<String, u64>,
 }
 
 impl Harness {
@@ -57,6 +59,7 @@ impl Harness {
         Self {
             shore: Shore::new(mission(text)),
             seq: Default::default(),
+            boots: Default::default(),
         }
     }
 
@@ -69,6 +72,7 @@ impl Harness {
     fn header(&mut self, vehicle: &str, key: &str, t_s: f64) -> Header {
         Header {
             sender: NodeId::new(vehicle).unwrap(),
+            boot: self.boots.get(vehicle).copied().unwrap_or(1),
             seq: self.next_seq(key),
             t_s,
         }
@@ -379,8 +383,9 @@ fn liveliness_loss_is_reported_at_once_and_a_restarted_agent_rejoins() {
     let out = h.state("auv1", AgentMode::Tracking, 1.0, t_kill + 0.18);
     assert!(reports(&out).is_empty(), "{out:?}");
 
-    // The restarted agent counts from 1 again and gets the rest of its path.
+    // The restarted agent (a new session) counts from 1 again and gets the rest of its path.
     h.seq.retain(|k, _| !k.contains("auv2"));
+    h.boots.insert("auv2".into(), 2);
     let out = h.alive("auv2", true, 15.0);
     assert!(find(&out, |w| matches!(w, What::Rejoined)).is_some());
     let q = queries(&out);

@@ -44,6 +44,7 @@ fn env<M>(seq: u64, t_s: f64, body: M) -> Envelope<M> {
     Envelope {
         header: Header {
             sender: NodeId::shore(),
+            boot: 1,
             seq,
             t_s,
         },

@@ -165,14 +165,16 @@ async fn real_time_agent_over_zenoh() {
             ..PathAxes::default()
         },
     };
-    let ack = ask(&shore, &path_key, encode(&seq.next(now), &good).unwrap()).await;
+    let first = seq.next(now);
+    let ack = ask(&shore, &path_key, encode(&first, &good).unwrap()).await;
     assert!(ack.accepted, "{ack:?}");
     let mut bad = good.clone();
     bad.axes.roll = Some(Reference::Constant { value: 0.3 });
     let ack = ask(&shore, &path_key, encode(&seq.next(now), &bad).unwrap()).await;
     assert_eq!(ack.reason, Some(NackReason::UnsupportedAxis), "{ack:?}");
-    // A replayed request (old sequence number) is refused as such.
-    let ack = ask(&shore, &path_key, encode(&seq_at(1, now), &good).unwrap()).await;
+    // A replayed request (the first one again, same session) is refused as such; the same
+    // number in another session is that session's first.
+    let ack = ask(&shore, &path_key, encode(&first, &good).unwrap()).await;
     assert_eq!(ack.reason, Some(NackReason::Replayed), "{ack:?}");
 
     // Sensors stop: within the timeout the agent stops itself and says so on `failsafe`.
@@ -204,13 +206,5 @@ async fn real_time_agent_over_zenoh() {
     );
     for s in [vs, shore, router] {
         session::close(s, CLOSE_TIMEOUT).await;
-    }
-}
-
-fn seq_at(seq: u64, t_s: f64) -> shoal_msgs::Header {
-    shoal_msgs::Header {
-        sender: NodeId::shore(),
-        seq,
-        t_s,
     }
 }

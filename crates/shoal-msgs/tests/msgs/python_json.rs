@@ -66,6 +66,7 @@ fn python_json_reads_and_writes_every_message_bit_exactly() {
         s.position_ned_m = Some([x(), x(), x()]);
         let h = Header {
             sender: NodeId::tank(),
+            boot: 9,
             seq: i as u64 + 1,
             t_s: x(),
         };

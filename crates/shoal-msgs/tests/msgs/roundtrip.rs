@@ -29,6 +29,7 @@ fn finite_f64() -> impl Strategy<Value = f64> {
 fn header(seq: u64, t_s: f64) -> Header {
     Header {
         sender: NodeId::tank(),
+        boot: 3,
         seq,
         t_s,
     }

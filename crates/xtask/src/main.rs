@@ -106,7 +106,9 @@ fn is_root() -> bool {
 /// `cargo clippy` would check every dependency a second time (check metadata is not a build):
 /// instead clippy-driver is the rustc of the workspace's own crates (`RUSTC_WORKSPACE_WRAPPER`,
 /// which is what `cargo clippy` does too) during the test build, so its lints, `-D warnings`
-/// included, come out of the one compilation the tests need. See docs/performance.md, "CI time".
+/// included, come out of the one compilation the tests need. No incremental compilation: CI
+/// builds from scratch, where incremental state is pure overhead. See docs/performance.md,
+/// "CI time".
 fn test() -> Result<(), String> {
     run("cargo", &["fmt", "--all", "--", "--check"])?;
     let driver = clippy_driver()?;
@@ -116,6 +118,7 @@ fn test() -> Result<(), String> {
             "CLIPPY_ARGS",
             "-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__",
         ),
+        ("CARGO_INCREMENTAL", "0"),
     ];
     run_env(
         "cargo",

@@ -78,7 +78,10 @@ pub struct MavlinkHardware {
     last_command: Arc<Mutex<Instant>>,
     status: VehicleStatus,
     tick: u64,
+    /// The reader and the heartbeat: they run until the backend is dropped.
     tasks: Vec<JoinHandle<()>>,
+    /// The neutral-sticks watchdog: stopped first at [`Hardware::stop`].
+    watchdog: Option<JoinHandle<()>>,
     /// Recent STATUSTEXTs, for error messages.
     texts: Vec<String>,
     warned_mode: bool,
@@ -86,7 +89,7 @@ pub struct MavlinkHardware {
 
 impl Drop for MavlinkHardware {
     fn drop(&mut self) {
-        for t in &self.tasks {
+        for t in self.tasks.iter().chain(&self.watchdog) {
             t.abort();
         }
     }
@@ -187,6 +190,7 @@ impl MavlinkHardware {
             status: VehicleStatus::default(),
             tick: 0,
             tasks,
+            watchdog: None,
             texts: Vec::new(),
             warned_mode: false,
         };
@@ -429,7 +433,7 @@ impl MavlinkHardware {
         let last = self.last_command.clone();
         let timeout = Duration::from_secs_f64(self.spec.command_timeout_s);
         let target = self.target.0;
-        self.tasks.push(tokio::spawn(async move {
+        self.watchdog = Some(tokio::spawn(async move {
             let mut every = tokio::time::interval(timeout / 2);
             let mut silent = false;
             loop {
@@ -533,7 +537,7 @@ impl Hardware for MavlinkHardware {
 
     async fn stop(&mut self) -> Result<(), HalError> {
         // The watchdog would send neutral too; stop it so nothing follows the disarm.
-        for t in self.tasks.drain(2..) {
+        if let Some(t) = self.watchdog.take() {
             t.abort();
         }
         for _ in 0..3 {

@@ -9,6 +9,13 @@
 //! beside it, `shore-m.1.mcap`, … written). Its mission state goes to a journal
 //! (`<record stem>.journal.json`); started again with the same arguments, it resumes from the
 //! journal instead of planning the mission again (`docs/protocol.md` §13).
+//!
+//! **Operator commands** come on stdin, one per line: `hold VEHICLE|all`, `resume …`,
+//! `surface …`, `abort …` (`shoal_shore::operator`: a hold pauses the vehicle's path, a resume
+//! goes on from where it paused), `table` (the fleet table now), `help`. Every
+//! `--table-every` seconds the fleet table — per vehicle its link, mode, failsafe state, % of
+//! path done, tracking error, age of its last message and what the operator asked — goes to
+//! stderr.
 //! Every report is one line on stdout — a sentence, or with `--json` one JSON
 //! object per line (`{"t_s":…,"level":…,"vehicle":…,"event":…,"detail":…}`), the last line
 //! being `{"event":"summary",…}`. Exit code 0 when every vehicle completed its path, 3 when
@@ -22,10 +29,13 @@ use std::process::ExitCode;
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 use shoal_link::session::{self, CLOSE_TIMEOUT, OPEN_TIMEOUT};
+use shoal_msgs::{CommandKind, VehicleId};
 use shoal_shore::deconflict::{Settings, Track, deconflict};
 use shoal_shore::journal::{self, Journal};
-use shoal_shore::node::{self, ClockSource, NodeOptions, Start};
+use shoal_shore::node::{self, ClockSource, Controls, FleetView, NodeOptions, Start};
+use shoal_shore::shore::{Target, format_table};
 use shoal_shore::{Level, Mission, Report, Summary};
+use tokio::sync::{mpsc, watch};
 
 use crate::CommandResult;
 
@@ -60,6 +70,10 @@ pub struct ShoreArgs {
     /// One JSON object per line on stdout instead of sentences
     #[arg(long)]
     pub json: bool,
+    /// Print the fleet table to stderr every this many seconds of wall time (0: never; `table`
+    /// on stdin prints it at once)
+    #[arg(long, value_name = "SECONDS", default_value_t = 5.0)]
+    pub table_every: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -185,7 +199,76 @@ fn exit_code(line: &SummaryLine) -> ExitCode {
     }
 }
 
+/// One line of the command input: a command for a target, the table, or help.
+#[derive(Debug, PartialEq)]
+enum Input {
+    Command(Target, CommandKind),
+    Table,
+    Help,
+}
+
+const INPUT_HELP: &str = "commands: hold|resume|surface|abort VEHICLE|all, table, help";
+
+fn parse_input(line: &str) -> Result<Option<Input>, String> {
+    let words: Vec<&str> = line.split_whitespace().collect();
+    let command = match words.first() {
+        None => return Ok(None),
+        Some(&"table" | &"status") if words.len() == 1 => return Ok(Some(Input::Table)),
+        Some(&"help" | &"?") => return Ok(Some(Input::Help)),
+        Some(&"hold" | &"pause") => CommandKind::Hold,
+        Some(&"resume") => CommandKind::Resume,
+        Some(&"surface") => CommandKind::Surface,
+        Some(&"abort") => CommandKind::Abort,
+        Some(w) => return Err(format!("unknown command `{w}` ({INPUT_HELP})")),
+    };
+    let target = match words[1..] {
+        ["all"] => Target::Fleet,
+        [v] => Target::Vehicle(VehicleId::new(v).map_err(|e| format!("`{v}`: {e}"))?),
+        _ => return Err(format!("`{}` takes one vehicle id or `all`", words[0])),
+    };
+    Ok(Some(Input::Command(target, command)))
+}
+
+/// Reads operator commands from stdin until its end (a thread: stdin has no async reader in
+/// the std library, and a blocked read must not hold a runtime worker).
+fn command_input(
+    tx: mpsc::UnboundedSender<(Target, CommandKind)>,
+    view: watch::Receiver<FleetView>,
+) {
+    std::thread::spawn(move || {
+        for line in std::io::stdin().lines() {
+            let Ok(line) = line else { break };
+            match parse_input(&line) {
+                Ok(Some(Input::Command(target, command))) => {
+                    if tx.send((target, command)).is_err() {
+                        break;
+                    }
+                }
+                Ok(Some(Input::Table)) => print_table(&view.borrow()),
+                Ok(Some(Input::Help)) => eprintln!("shore: {INPUT_HELP}"),
+                Ok(None) => {}
+                Err(e) => eprintln!("shore: {e}"),
+            }
+        }
+    });
+}
+
+fn print_table(view: &FleetView) {
+    let Some(t_s) = view.t_s else {
+        eprintln!("shore: no fleet time yet (waiting for the clock)");
+        return;
+    };
+    eprint!("{}", format_table(t_s, &view.vehicles));
+}
+
 pub fn run(args: &ShoreArgs) -> CommandResult {
+    if !(args.table_every >= 0.0 && args.table_every.is_finite()) {
+        return Err(format!(
+            "--table-every: {} is not a number of seconds ≥ 0",
+            args.table_every
+        )
+        .into());
+    }
     let mission = Mission::load(&args.mission)?;
     let record = args
         .record
@@ -276,12 +359,34 @@ pub fn run(args: &ShoreArgs) -> CommandResult {
         .worker_threads(2)
         .enable_all()
         .build()?;
+    let (command_tx, command_rx) = mpsc::unbounded_channel();
+    let (view_tx, view_rx) = watch::channel(FleetView::default());
+    command_input(command_tx, view_rx.clone());
+    let controls = Controls {
+        commands: Some(command_rx),
+        view: Some(view_tx),
+        view_period: std::time::Duration::from_millis(200),
+    };
+    let table_every = args.table_every;
     let run = runtime.block_on(async move {
         let session = session::open(config, OPEN_TIMEOUT).await?;
-        let result = node::run_shore(
+        if table_every > 0.0 {
+            let view = view_rx.clone();
+            tokio::spawn(async move {
+                let mut every =
+                    tokio::time::interval(std::time::Duration::from_secs_f64(table_every));
+                every.tick().await;
+                loop {
+                    every.tick().await;
+                    print_table(&view.borrow());
+                }
+            });
+        }
+        let result = node::run_controlled(
             &session,
             *shore,
             options,
+            controls,
             |r| print_report(r, json),
             shutdown(),
         )
@@ -325,5 +430,47 @@ async fn shutdown() {
     #[cfg(not(unix))]
     {
         let _ = tokio::signal::ctrl_c().await;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn command_lines_parse_or_say_why_not() {
+        let auv2 = VehicleId::new("auv2").unwrap();
+        assert_eq!(
+            parse_input("hold auv2"),
+            Ok(Some(Input::Command(
+                Target::Vehicle(auv2.clone()),
+                CommandKind::Hold
+            )))
+        );
+        assert_eq!(
+            parse_input("  resume   all "),
+            Ok(Some(Input::Command(Target::Fleet, CommandKind::Resume)))
+        );
+        assert_eq!(
+            parse_input("abort auv2"),
+            Ok(Some(Input::Command(
+                Target::Vehicle(auv2),
+                CommandKind::Abort
+            )))
+        );
+        assert_eq!(parse_input("table"), Ok(Some(Input::Table)));
+        assert_eq!(parse_input(""), Ok(None));
+        assert!(
+            parse_input("dive auv2")
+                .unwrap_err()
+                .contains("unknown command `dive`")
+        );
+        assert!(parse_input("hold").unwrap_err().contains("one vehicle id"));
+        assert!(
+            parse_input("hold a b")
+                .unwrap_err()
+                .contains("one vehicle id")
+        );
+        assert!(parse_input("hold a/b").unwrap_err().contains("`a/b`"));
     }
 }

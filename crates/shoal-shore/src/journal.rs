@@ -74,6 +74,15 @@ pub struct JournalVehicle {
     pub sent: Option<SentAssignment>,
     /// The acknowledged assignment in force.
     pub acked: Option<SentAssignment>,
+    /// How much later than planned its path runs after operator pauses, s.
+    #[serde(default)]
+    pub lag_s: f64,
+    /// Paused by the operator at this τ of its path, s.
+    #[serde(default)]
+    pub paused_tau_s: Option<f64>,
+    /// Aborted by the operator.
+    #[serde(default)]
+    pub aborted: bool,
 }
 
 /// A path assignment as the shore sent it.

@@ -7,6 +7,7 @@
 //! - liveliness subscriber (with history) on `shoal/<fleet>/*/alive`: discovery and loss;
 //! - queries on `shoal/<fleet>/<vehicle>/path` with a `path_assignment` payload, replies
 //!   recorded and given to the core;
+//! - queries on `shoal/<fleet>/<vehicle>/cmd` with an operator's `command` ([`Controls`]);
 //! - publisher of `shoal/<fleet>/shore/heartbeat` (QoS as `docs/protocol.md` §6 says);
 //! - the liveliness token `shoal/<fleet>/shore/alive`, declared once everything else is.
 //!
@@ -45,7 +46,8 @@ use crate::error::ShoreError;
 use crate::journal::{self, Journal};
 use crate::mission::Mission;
 use crate::record::{Recorder, fleet_ns};
-use crate::shore::{Action, Event, Level, Report, Shore, Summary, What};
+use crate::shore::{Action, Event, FleetRow, Level, Report, Shore, Summary, Target, What};
+use shoal_msgs::CommandKind;
 
 /// Where fleet time comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -87,6 +89,39 @@ impl NodeOptions {
             tick: Duration::from_millis(20),
             flush: Duration::from_secs(1),
             initial_fleet_t_s: None,
+        }
+    }
+}
+
+/// The operator's side of a running shore: commands in, the fleet at a glance out.
+#[derive(Debug, Default)]
+pub struct Controls {
+    /// Operator commands (the shore's command input, the console), carried out as they come.
+    pub commands: Option<mpsc::UnboundedReceiver<(Target, CommandKind)>>,
+    /// The fleet table, updated at most every [`Controls::view_period`] while events come.
+    pub view: Option<tokio::sync::watch::Sender<FleetView>>,
+    pub view_period: Duration,
+}
+
+/// What an operator sees: the fleet table at a fleet time.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct FleetView {
+    /// Fleet time, s (`None` before the clock started).
+    pub t_s: Option<f64>,
+    pub mission: String,
+    pub start_epoch_s: Option<f64>,
+    pub finished: bool,
+    pub vehicles: Vec<FleetRow>,
+}
+
+impl FleetView {
+    pub fn of(shore: &Shore, t_s: Option<f64>) -> Self {
+        Self {
+            t_s,
+            mission: shore.mission().id.to_string(),
+            start_epoch_s: shore.start_epoch_s(),
+            finished: shore.is_finished(),
+            vehicles: shore.fleet_table(),
         }
     }
 }
@@ -175,6 +210,7 @@ enum Item {
         key: String,
         reply: Result<Vec<u8>, String>,
         wall_ns: u64,
+        command: bool,
     },
 }
 
@@ -209,8 +245,22 @@ pub async fn run(
 /// [`run`] with a shore made by the caller (e.g. [`Shore::resume`] through [`start`]).
 pub async fn run_shore(
     session: &Session,
+    shore: Shore,
+    options: NodeOptions,
+    on_report: impl FnMut(&Report),
+    shutdown: impl Future<Output = ()>,
+) -> Result<NodeRun, ShoreError> {
+    let controls = Controls::default();
+    run_controlled(session, shore, options, controls, on_report, shutdown).await
+}
+
+/// [`run_shore`] with an operator: commands from `controls.commands`, the fleet table to
+/// `controls.view`.
+pub async fn run_controlled(
+    session: &Session,
     mut shore: Shore,
     options: NodeOptions,
+    mut controls: Controls,
     mut on_report: impl FnMut(&Report),
     shutdown: impl Future<Output = ()>,
 ) -> Result<NodeRun, ShoreError> {
@@ -317,6 +367,8 @@ pub async fn run_shore(
     let mut ticker = tokio::time::interval(options.tick);
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut last_flush = Instant::now();
+    let mut last_view: Option<Instant> = None;
+    let mut commands = controls.commands.take();
     tokio::pin!(shutdown);
 
     'run: loop {
@@ -324,6 +376,11 @@ pub async fn run_shore(
         tokio::select! {
             biased;
             () = &mut shutdown => break 'run,
+            c = async { commands.as_mut()?.recv().await }, if commands.is_some() => match c {
+                Some((target, command)) => events.push(Event::Operator { target, command }),
+                // The input closed (stdin at its end): no more commands, the mission goes on.
+                None => commands = None,
+            },
             item = rx.recv() => {
                 let Some(item) = item else { break 'run };
                 received += 1;
@@ -355,11 +412,15 @@ pub async fn run_shore(
                             events.push(Event::Alive { vehicle, alive });
                         }
                     }
-                    Item::Reply { vehicle, seq, key, reply, wall_ns } => {
+                    Item::Reply { vehicle, seq, key, reply, wall_ns, command } => {
                         if let Ok(bytes) = &reply {
                             recorder.record(&key, bytes, wall_ns, now_ns).map_err(record_err)?;
                         }
-                        events.push(Event::Reply { vehicle, seq, reply });
+                        events.push(if command {
+                            Event::CommandReply { vehicle, seq, reply }
+                        } else {
+                            Event::Reply { vehicle, seq, reply }
+                        });
                     }
                 }
             }
@@ -385,8 +446,15 @@ pub async fn run_shore(
         let pending: Vec<Event> = held.drain(..).chain(events).collect();
         for event in pending {
             for action in shore.handle(event, now) {
+                let command = matches!(action, Action::Command { .. });
                 match action {
                     Action::Query {
+                        vehicle,
+                        key,
+                        seq,
+                        payload,
+                    }
+                    | Action::Command {
                         vehicle,
                         key,
                         seq,
@@ -406,6 +474,7 @@ pub async fn run_shore(
                                 key,
                                 reply,
                                 wall_ns: wall_ns(),
+                                command,
                             });
                         });
                     }
@@ -424,10 +493,19 @@ pub async fn run_shore(
                     }
                     Action::Finished(s) => {
                         summary = Some(s);
+                        if let Some(view) = &controls.view {
+                            view.send_replace(FleetView::of(&shore, Some(now)));
+                        }
                         break 'run;
                     }
                 }
             }
+        }
+        if let Some(view) = &controls.view
+            && last_view.is_none_or(|t| t.elapsed() >= controls.view_period)
+        {
+            view.send_replace(FleetView::of(&shore, Some(now)));
+            last_view = Some(Instant::now());
         }
     }
     // Whatever is already queued was received: record it too.

@@ -39,9 +39,9 @@ use shoal_control::ReferenceSet;
 use shoal_control::reference::angle_error;
 use shoal_msgs::keys::every_vehicle;
 use shoal_msgs::{
-    Ack, AgentMode, Axis, FailsafeCause, FailsafeMode, FailsafeTransition, Heartbeat, Inbox, Key,
-    Kind, MissionId, NackReason, NodeId, PathAssignment, PathAxes, Role, Sequencer, ShoreTopic,
-    Telemetry, VehicleId, VehicleState, VehicleTopic, encode,
+    Ack, AgentMode, Axis, CommandKind, FailsafeCause, FailsafeMode, FailsafeTransition, Heartbeat,
+    Inbox, Key, Kind, MissionId, NackReason, NodeId, PathAssignment, PathAxes, Role, Sequencer,
+    ShoreTopic, Telemetry, VehicleId, VehicleState, VehicleTopic, encode,
 };
 
 use crate::deconflict::{Settings, Track, deconflict};
@@ -49,6 +49,10 @@ use crate::error::ShoreError;
 use crate::journal::{FORMAT, Journal, JournalVehicle, SentAssignment, VERSION};
 use crate::mission::Mission;
 use crate::retime::advance_axes;
+
+#[path = "operator.rs"]
+mod operator;
+pub use operator::{FleetRow, format_table, name as command_name};
 
 /// What happened.
 #[derive(Debug, Clone, PartialEq)]
@@ -66,6 +70,36 @@ pub enum Event {
         seq: u64,
         reply: Result<Vec<u8>, String>,
     },
+    /// An operator's command (the shore's command input, the console): for one vehicle, or
+    /// for every vehicle of the mission ([`Target::Fleet`]).
+    Operator {
+        target: Target,
+        command: CommandKind,
+    },
+    /// A reply to the command query `seq` sent to `vehicle` ([`Action::Command`]).
+    CommandReply {
+        vehicle: VehicleId,
+        seq: u64,
+        reply: Result<Vec<u8>, String>,
+    },
+}
+
+/// Whom an operator's command is for.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Target {
+    /// Every vehicle of the mission.
+    Fleet,
+    Vehicle(VehicleId),
+}
+
+impl std::fmt::Display for Target {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Target::Fleet => f.write_str("the fleet"),
+            Target::Vehicle(v) => write!(f, "{v}"),
+        }
+    }
 }
 
 /// What to do.
@@ -73,6 +107,14 @@ pub enum Event {
 pub enum Action {
     /// Send a query on `key` with `payload` and report its replies as [`Event::Reply`].
     Query {
+        vehicle: VehicleId,
+        key: String,
+        seq: u64,
+        payload: Vec<u8>,
+    },
+    /// Send an operator command as a query on `key` (`shoal/<fleet>/<vehicle>/cmd`) and report
+    /// its replies as [`Event::CommandReply`].
+    Command {
         vehicle: VehicleId,
         key: String,
         seq: u64,
@@ -180,6 +222,40 @@ pub enum What {
         requested: PathBuf,
         file: PathBuf,
     },
+    /// An operator's command, as given (one report; then one per vehicle it is sent to).
+    OperatorCommand {
+        command: CommandKind,
+        target: Target,
+    },
+    /// An operator command sent to the vehicle as query `seq`.
+    CommandSent {
+        command: CommandKind,
+        seq: u64,
+        attempt: u32,
+    },
+    /// The vehicle carried out the command.
+    CommandAccepted {
+        command: CommandKind,
+        seq: u64,
+    },
+    /// The vehicle refused it (its failsafe's reason is the detail), or the shore could not
+    /// send it (`seq` 0: an unknown or finished vehicle).
+    CommandRefused {
+        command: CommandKind,
+        seq: u64,
+    },
+    /// No answer after `assignment.max_attempts`.
+    CommandUnacknowledged {
+        command: CommandKind,
+        attempts: u32,
+    },
+    /// A paused vehicle goes on with the rest of its path from where it stopped.
+    PathResumed {
+        /// τ of the path where it paused, s.
+        tau_s: f64,
+        /// Fleet time by which its path is now later than planned, s.
+        lag_s: f64,
+    },
 }
 
 /// One line for the operator.
@@ -213,6 +289,8 @@ pub enum Outcome {
     NotDiscovered,
     /// The mission was refused (deconfliction) or could not start.
     NotStarted,
+    /// Aborted by the operator (thrusters stopped).
+    Aborted,
     /// None of the above, yet not done when the mission ended.
     Unfinished,
 }
@@ -338,6 +416,13 @@ struct Slot {
     resend: Option<Sent>,
     /// The last assignment an earlier session sent (journaled until this one sends).
     prior_sent: Option<SentAssignment>,
+    /// Fleet time by which the path runs later than planned, from operator pauses, s: τ(t) =
+    /// t − (epoch + shift_s + lag_s).
+    lag_s: f64,
+    /// Paused by the operator (hold or surface) at this τ of the path, s.
+    paused_tau_s: Option<f64>,
+    /// Aborted by the operator: its part of the mission is over.
+    aborted: bool,
 }
 
 impl Slot {
@@ -359,7 +444,15 @@ impl Slot {
             confirm: false,
             resend: None,
             prior_sent: None,
+            lag_s: 0.0,
+            paused_tau_s: None,
+            aborted: false,
         }
+    }
+
+    /// Fleet time at which τ = 0 of its mission path, given the common epoch.
+    fn planned_start_s(&self, epoch_s: f64) -> f64 {
+        epoch_s + self.shift_s + self.lag_s
     }
 }
 
@@ -374,6 +467,11 @@ struct Entry {
     state_messages: u64,
     times_lost: u32,
     rejoins: u32,
+    /// The last state's pose, and the tracking error computed from it (tracked axes).
+    pose: Option<shoal_msgs::Pose>,
+    error: shoal_msgs::PathErrors,
+    /// The last telemetry.
+    telemetry: Option<Telemetry>,
 }
 
 impl Entry {
@@ -388,6 +486,9 @@ impl Entry {
             state_messages: 0,
             times_lost: 0,
             rejoins: 0,
+            pose: None,
+            error: shoal_msgs::PathErrors::default(),
+            telemetry: None,
         }
     }
 }
@@ -425,6 +526,9 @@ pub struct Shore {
     resumed: Option<(PathBuf, f64)>,
     /// Reports the shell asked for, made at the next event (so they carry fleet time).
     notes: Vec<(Level, What, String)>,
+    /// Operator commands not yet answered, per vehicle (a newer one replaces it).
+    commands: BTreeMap<VehicleId, operator::PendingCommand>,
+    cmd_seq: BTreeMap<VehicleId, Sequencer>,
 }
 
 /// Nacks that no retry can change.
@@ -456,6 +560,8 @@ impl Shore {
             records: Vec::new(),
             resumed: None,
             notes: Vec::new(),
+            commands: BTreeMap::new(),
+            cmd_seq: BTreeMap::new(),
         }
     }
 
@@ -501,6 +607,12 @@ impl Shore {
                 if !jv.shift_s.is_finite() || jv.shift_s < 0.0 {
                     return Err(bad(format!("{at}.shift_s: {} is not a delay", jv.shift_s)));
                 }
+                if !jv.lag_s.is_finite() || jv.lag_s < 0.0 {
+                    return Err(bad(format!("{at}.lag_s: {} is not a delay", jv.lag_s)));
+                }
+                if jv.paused_tau_s.is_some_and(|t| !t.is_finite() || t < 0.0) {
+                    return Err(bad(format!("{at}.paused_tau_s: not a path time")));
+                }
                 let mut slot = Slot::new(index, jv.shift_s);
                 slot.assign = jv.assign;
                 slot.attempts = jv.attempts;
@@ -509,6 +621,9 @@ impl Shore {
                 slot.prior_lost = jv.times_lost;
                 slot.prior_rejoins = jv.rejoins;
                 slot.prior_sent = jv.sent.clone();
+                slot.lag_s = jv.lag_s;
+                slot.paused_tau_s = jv.paused_tau_s;
+                slot.aborted = jv.aborted;
                 if let Some(a) = &jv.acked {
                     let axes = &a.assignment.axes;
                     let references =
@@ -564,7 +679,7 @@ impl Shore {
             .iter()
             .map(|(id, s)| {
                 let e = self.registry.get(id);
-                let planned = epoch_s.map_or(0.0, |e| e + s.shift_s);
+                let planned = epoch_s.map_or(0.0, |e| s.planned_start_s(e));
                 let offset = |a: &PathAssignment| (a.start_epoch_s - planned).max(0.0);
                 let sent = s
                     .sent
@@ -598,6 +713,9 @@ impl Shore {
                     rejoins: s.prior_rejoins + e.map_or(0, |e| e.rejoins),
                     sent,
                     acked,
+                    lag_s: s.lag_s,
+                    paused_tau_s: s.paused_tau_s,
+                    aborted: s.aborted,
                 }
             })
             .collect();
@@ -705,6 +823,12 @@ impl Shore {
                 seq,
                 reply,
             } => self.reply(vehicle, seq, reply, &mut out),
+            Event::Operator { target, command } => self.operator(target, command, &mut out),
+            Event::CommandReply {
+                vehicle,
+                seq,
+                reply,
+            } => self.command_reply(vehicle, seq, reply, &mut out),
         }
         self.timers(&mut out);
         if self.dirty {
@@ -841,7 +965,7 @@ impl Shore {
                     What::Rejoined,
                     "liveliness token reappeared".into(),
                 );
-                self.reassign(&vehicle, out);
+                self.rejoined(&vehicle);
             }
         } else {
             // A restarted agent is a new session (`boot`) and counts from 1 on its own.
@@ -886,8 +1010,13 @@ impl Shore {
                 }
             }
             VehicleTopic::Telemetry => {
-                if let Err(e) = self.inbox.receive::<Telemetry>(key, payload, self.now_s) {
-                    self.bad(out, Some(&vehicle), key, e.to_string());
+                match self.inbox.receive::<Telemetry>(key, payload, self.now_s) {
+                    Ok(env) => {
+                        if let Some(e) = self.registry.get_mut(&vehicle) {
+                            e.telemetry = Some(env.body);
+                        }
+                    }
+                    Err(e) => self.bad(out, Some(&vehicle), key, e.to_string()),
                 }
             }
             VehicleTopic::Failsafe => match self
@@ -917,6 +1046,7 @@ impl Shore {
         entry.last_state_rx_s = Some(now);
         entry.last_state_t_s = Some(t_s);
         entry.mode = Some(state.mode);
+        entry.pose = Some(state.pose);
         entry.state_messages += 1;
         if entry.lost && entry.alive {
             // It was silent, not gone: the same process (and path) carries on.
@@ -957,10 +1087,12 @@ impl Shore {
             return;
         };
         let mut reports = Vec::new();
-        if state.mode == AgentMode::Tracking && t_s >= active.start_epoch_s + settle {
+        let mut errors = shoal_msgs::PathErrors::default();
+        if state.mode == AgentMode::Tracking {
             let tau = (t_s - active.start_epoch_s).clamp(0.0, active.duration_s);
             let targets = active.references.sample(tau);
             let p = &state.pose;
+            let settled = t_s >= active.start_epoch_s + settle;
             for &axis in &active.axes {
                 let i = axis.index();
                 let actual = match axis {
@@ -978,6 +1110,10 @@ impl Shore {
                 } else {
                     xd - x
                 };
+                errors.set(axis, Some(e));
+                if !settled {
+                    continue;
+                }
                 let s = &mut slot.stats[i];
                 s.sum_sq += e * e;
                 s.max_abs = s.max_abs.max(e.abs());
@@ -1026,6 +1162,9 @@ impl Shore {
                 format!("path finished at t = {t_s:.2} s"),
             ));
         }
+        if let Some(e) = self.registry.get_mut(vehicle) {
+            e.error = errors;
+        }
         for (level, what, detail) in reports {
             self.report(out, level, Some(vehicle), what, detail);
         }
@@ -1072,7 +1211,7 @@ impl Shore {
     /// `min_lead_s` ahead, else the rest of the path from `start_lead_s` ahead.
     fn assignment_now(&self, slot: &Slot, epoch_s: f64) -> Option<PathAssignment> {
         let v = &self.mission.vehicles[slot.index];
-        let planned = epoch_s + slot.shift_s;
+        let planned = slot.planned_start_s(epoch_s);
         let now = self.now_s;
         let a = &self.mission.assignment;
         if let Some(r) = &slot.resend
@@ -1182,6 +1321,18 @@ impl Shore {
             },
             format!("path query #{seq} (attempt {attempt}): start t = {start:.2} s for {dur:.2} s"),
         );
+    }
+
+    /// A vehicle whose token came back: the same process after a cut (it still has its path,
+    /// and a link-loss hold ends by itself) or a new one (it reports `idle`). Its first state
+    /// tells ([`Slot::confirm`]); a pending assignment is simply retried.
+    fn rejoined(&mut self, vehicle: &VehicleId) {
+        if let Some(slot) = self.slots.get_mut(vehicle)
+            && slot.assign == Assign::Acked
+            && !slot.done
+        {
+            slot.confirm = true;
+        }
     }
 
     /// A rejoining vehicle lost its path with its process: assign the rest again.
@@ -1356,6 +1507,7 @@ impl Shore {
             }
         }
         self.silence(out);
+        self.command_retries(out);
         match self.phase {
             Phase::Discovering => self.discovery(out),
             Phase::Running { epoch_s } => {
@@ -1492,6 +1644,7 @@ impl Shore {
             .iter()
             .filter(|(id, s)| {
                 s.assign == Assign::Pending
+                    && !s.aborted
                     && self.present(id)
                     && s.last_sent_s.is_none_or(|t| now - t >= a.retry_interval_s)
             })
@@ -1519,15 +1672,23 @@ impl Shore {
     fn end(&mut self, epoch_s: f64, out: &mut Vec<Action>) {
         let settled = self.slots.values().all(|s| {
             s.done
+                || s.aborted
                 || matches!(
                     s.assign,
                     Assign::Refused | Assign::Unacknowledged | Assign::Over
                 )
         });
+        // A vehicle the operator paused keeps the mission open until resumed or aborted.
         let last_end = self
             .slots
             .values()
-            .map(|s| epoch_s + s.shift_s + self.mission.vehicles[s.index].duration_s)
+            .map(|s| {
+                if s.paused_tau_s.is_some() && !s.aborted {
+                    f64::INFINITY
+                } else {
+                    s.planned_start_s(epoch_s) + self.mission.vehicles[s.index].duration_s
+                }
+            })
             .fold(epoch_s, f64::max);
         if settled || self.now_s >= last_end + self.mission.monitor.finish_grace_s {
             self.finish(out);
@@ -1580,6 +1741,7 @@ impl Shore {
                 let outcome = match (slot, self.phase) {
                     (None, Phase::Running { .. }) => Outcome::NotDiscovered,
                     (None, _) => Outcome::NotStarted,
+                    (Some(s), _) if s.aborted => Outcome::Aborted,
                     (Some(s), _) if s.done => Outcome::Completed,
                     (Some(s), _) if s.assign == Assign::Refused => Outcome::Refused,
                     (Some(s), _) if s.assign == Assign::Unacknowledged => Outcome::Unacknowledged,

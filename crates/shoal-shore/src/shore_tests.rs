@@ -4,8 +4,9 @@ use std::path::Path;
 
 use proptest::prelude::*;
 use shoal_msgs::{
-    Ack, AgentMode, FailsafeCause, FailsafeMode, FailsafeTransition, Header, Kind, NackReason,
-    NodeId, PathAssignment, Pose, PoseRate, Reference, VehicleId, VehicleState, decode, encode,
+    Ack, AgentMode, CommandKind, FailsafeCause, FailsafeMode, FailsafeTransition, Header, Kind,
+    NackReason, NodeId, PathAssignment, Pose, PoseRate, Reference, VehicleId, VehicleState, decode,
+    encode,
 };
 
 use super::*;
@@ -151,6 +152,38 @@ impl Harness {
         )
     }
 
+    fn operator(&mut self, target: Target, command: CommandKind, t: f64) -> Vec<Action> {
+        self.shore.handle(Event::Operator { target, command }, t)
+    }
+
+    fn cmd_ack(
+        &mut self,
+        vehicle: &str,
+        seq: u64,
+        verdict: Result<(), &str>,
+        t: f64,
+    ) -> Vec<Action> {
+        let key = format!("shoal/lab/{vehicle}/cmd");
+        let h = self.header(vehicle, &key, t);
+        let body = Ack {
+            request_kind: Kind::Command,
+            request_seq: seq,
+            mission_id: None,
+            accepted: verdict.is_ok(),
+            reason: verdict.err().map(|_| NackReason::Failsafe),
+            detail: verdict.err().unwrap_or_default().to_owned(),
+        };
+        let payload = encode(&h, &body).unwrap();
+        self.shore.handle(
+            Event::CommandReply {
+                vehicle: v(vehicle),
+                seq,
+                reply: Ok(payload),
+            },
+            t,
+        )
+    }
+
     /// Both vehicles present at t = 0: the mission is planned and the first queries go out.
     fn started(text: &str) -> (Self, Vec<Action>) {
         let mut h = Self::new(text);
@@ -175,6 +208,26 @@ fn queries(actions: &[Action]) -> Vec<(VehicleId, u64, PathAssignment)> {
                 assert_eq!(env.header.seq, *seq);
                 assert_eq!(env.header.sender.as_str(), "shore");
                 Some((vehicle.clone(), *seq, env.body))
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+fn commands(actions: &[Action]) -> Vec<(VehicleId, u64, CommandKind)> {
+    actions
+        .iter()
+        .filter_map(|a| match a {
+            Action::Command {
+                vehicle,
+                key,
+                seq,
+                payload,
+            } => {
+                assert_eq!(key, &format!("shoal/lab/{vehicle}/cmd"));
+                let env = decode::<shoal_msgs::Command>(payload).unwrap();
+                assert_eq!(env.header.seq, *seq);
+                Some((vehicle.clone(), *seq, env.body.command))
             }
             _ => None,
         })
@@ -384,11 +437,19 @@ fn liveliness_loss_is_reported_at_once_and_a_restarted_agent_rejoins() {
     let out = h.state("auv1", AgentMode::Tracking, 1.0, t_kill + 0.18);
     assert!(reports(&out).is_empty(), "{out:?}");
 
-    // The restarted agent (a new session) counts from 1 again and gets the rest of its path.
+    // The restarted agent (a new session) counts from 1 again; its first state says it has no
+    // path (`idle`), so it gets the rest of its path.
     h.seq.retain(|k, _| !k.contains("auv2"));
     h.boots.insert("auv2".into(), 2);
     let out = h.alive("auv2", true, 15.0);
     assert!(find(&out, |w| matches!(w, What::Rejoined)).is_some());
+    assert!(queries(&out).is_empty(), "the first state decides");
+    let out = h.state("auv2", AgentMode::Idle, 0.0, 15.0);
+    assert!(
+        find(&out, |w| matches!(w, What::BadMessage { .. })).is_none(),
+        "seq 1 accepted after the restart"
+    );
+    assert!(find(&out, |w| matches!(w, What::PathMissing)).is_some());
     let q = queries(&out);
     assert_eq!(q.len(), 1);
     let a = &q[0].2;
@@ -400,11 +461,6 @@ fn liveliness_loss_is_reported_at_once_and_a_restarted_agent_rejoins() {
             value_at_zero: 1.0 + 0.05 * 15.0,
             slope_per_s: 0.05
         })
-    );
-    let out = h.state("auv2", AgentMode::Idle, 0.0, 15.1);
-    assert!(
-        find(&out, |w| matches!(w, What::BadMessage { .. })).is_none(),
-        "seq 1 accepted after the restart"
     );
     let out = h.ack("auv2", q[0].1, Ok(()), 15.2);
     assert!(
@@ -1047,4 +1103,192 @@ fn a_finished_journal_gives_a_finished_shore_and_another_mission_is_refused() {
             && err.contains("edited.toml"),
         "{err}"
     );
+}
+
+// ---------------------------------------------------------------------------------------------
+// The operator
+
+/// Both vehicles acknowledged and tracking until `t`.
+fn tracking_until(t_end: f64) -> Harness {
+    let (mut h, out) = Harness::started(MISSION);
+    for (v, seq, _) in queries(&out) {
+        h.ack(v.as_str(), seq, Ok(()), 0.1);
+    }
+    let mut t = 3.0;
+    while t <= t_end {
+        h.state("auv1", AgentMode::Tracking, 1.0, t);
+        h.state("auv2", AgentMode::Tracking, 1.0 + 0.05 * (t - 3.0), t);
+        t += 0.5;
+    }
+    h
+}
+
+#[test]
+fn hold_pauses_the_path_and_resume_goes_on_from_where_it_stopped() {
+    let mut h = tracking_until(8.0);
+    let out = h.operator(Target::Vehicle(v("auv2")), CommandKind::Hold, 8.0);
+    assert!(find(&out, |w| matches!(w, What::OperatorCommand { .. })).is_some());
+    let c = commands(&out);
+    assert_eq!(c.len(), 1);
+    assert_eq!((c[0].0.as_str(), c[0].2), ("auv2", CommandKind::Hold));
+    let out = h.cmd_ack("auv2", c[0].1, Ok(()), 8.1);
+    assert!(find(&out, |w| matches!(w, What::CommandAccepted { .. })).is_some());
+    let row = h
+        .shore
+        .fleet_table()
+        .into_iter()
+        .find(|r| r.vehicle == v("auv2"))
+        .unwrap();
+    assert_eq!(
+        row.paused_tau_s,
+        Some(5.0),
+        "τ = 8 − 3 when the hold was sent"
+    );
+
+    // Held far past the planned end (t = 23 s + grace): the mission stays open.
+    let mut t = 8.5;
+    while t < 40.0 {
+        h.state("auv1", AgentMode::Done, 1.0, t);
+        let out = h.state("auv2", AgentMode::Failsafe, 1.25, t);
+        assert!(
+            summary(&out).is_none(),
+            "finished at t = {t} with a paused vehicle"
+        );
+        h.tick(t);
+        t += 0.5;
+    }
+    let out = h.operator(Target::Vehicle(v("auv2")), CommandKind::Resume, 40.0);
+    let c = commands(&out);
+    assert_eq!(c[0].2, CommandKind::Resume);
+    assert!(
+        queries(&out).is_empty(),
+        "the path follows the resume's acceptance"
+    );
+    let out = h.cmd_ack("auv2", c[0].1, Ok(()), 40.1);
+    let r = find(&out, |w| matches!(w, What::PathResumed { .. })).expect("resumed");
+    assert!(
+        matches!(r.what, What::PathResumed { tau_s, lag_s } if tau_s == 5.0 && (lag_s - 35.1).abs() < 1e-9),
+        "{r:?}"
+    );
+    let q = queries(&out);
+    assert_eq!(q.len(), 1);
+    let a = &q[0].2;
+    assert_eq!(a.start_epoch_s, 43.1, "start_lead_s ahead");
+    assert_eq!(a.duration_s, 15.0, "the 15 s of path left after τ = 5 s");
+    assert_eq!(
+        a.axes.z,
+        Some(Reference::Ramp {
+            value_at_zero: 1.0 + 0.05 * 5.0,
+            slope_per_s: 0.05
+        }),
+        "from where it paused, not from where the clock is"
+    );
+    h.ack("auv2", q[0].1, Ok(()), 40.2);
+    let out = h.state("auv2", AgentMode::Done, 2.0, 58.2);
+    assert!(find(&out, |w| matches!(w, What::VehicleDone)).is_some());
+    let s = summary(&out).expect("every vehicle done");
+    assert!(s.success, "{s:?}");
+}
+
+#[test]
+fn fleet_abort_stops_every_vehicle_and_ends_the_mission() {
+    let mut h = tracking_until(6.0);
+    let out = h.operator(Target::Fleet, CommandKind::Abort, 6.0);
+    let c = commands(&out);
+    assert_eq!(c.len(), 2);
+    assert!(c.iter().all(|(_, _, k)| *k == CommandKind::Abort));
+    let out = h.cmd_ack("auv1", c[0].1, Ok(()), 6.1);
+    assert!(summary(&out).is_none(), "auv2 has not answered");
+    let out = h.cmd_ack("auv2", c[1].1, Ok(()), 6.1);
+    let s = summary(&out).expect("both aborted");
+    assert!(!s.success);
+    assert!(
+        s.vehicles.iter().all(|v| v.outcome == Outcome::Aborted),
+        "{s:?}"
+    );
+}
+
+#[test]
+fn commands_are_retried_then_given_up_and_refusals_are_reported() {
+    let mut h = tracking_until(5.0);
+    let out = h.operator(Target::Vehicle(v("auv1")), CommandKind::Surface, 5.0);
+    let first = commands(&out)[0].1;
+    // Unanswered: sent again every retry_interval_s (0.5 s), three attempts in all.
+    let mut seqs = vec![first];
+    let mut gave_up = None;
+    for k in 1..10 {
+        let out = h.tick(5.0 + 0.5 * k as f64);
+        seqs.extend(commands(&out).into_iter().map(|c| c.1));
+        if let Some(r) = find(&out, |w| matches!(w, What::CommandUnacknowledged { .. })) {
+            gave_up = Some(r.clone());
+        }
+    }
+    assert_eq!(seqs.len(), 3, "{seqs:?}");
+    assert!(
+        seqs.windows(2).all(|w| w[1] > w[0]),
+        "a fresh seq per attempt"
+    );
+    let r = gave_up.expect("given up");
+    assert_eq!(r.level, Level::Alarm);
+    // A late answer to a given-up command changes nothing.
+    let out = h.cmd_ack("auv1", seqs[2], Ok(()), 10.1);
+    assert!(find(&out, |w| matches!(w, What::CommandAccepted { .. })).is_none());
+
+    // A refused resume is reported with the vehicle's reason; no path is sent.
+    let out = h.operator(Target::Vehicle(v("auv1")), CommandKind::Resume, 11.0);
+    let c = commands(&out)[0].1;
+    let out = h.cmd_ack(
+        "auv1",
+        c,
+        Err("active faults [DepthLimit] do not allow resuming"),
+        11.1,
+    );
+    let r = find(&out, |w| matches!(w, What::CommandRefused { .. })).expect("refused");
+    assert!(r.detail.contains("DepthLimit"), "{}", r.detail);
+    assert!(queries(&out).is_empty());
+    // An unknown vehicle is refused at the shore.
+    let out = h.operator(Target::Vehicle(v("auv9")), CommandKind::Hold, 11.2);
+    assert!(commands(&out).is_empty());
+    assert!(find(&out, |w| matches!(w, What::CommandRefused { seq: 0, .. })).is_some());
+}
+
+#[test]
+fn a_vehicle_back_after_a_cut_keeps_its_path() {
+    let mut h = tracking_until(6.0);
+    h.alive("auv2", false, 6.1);
+    let out = h.alive("auv2", true, 9.0);
+    assert!(find(&out, |w| matches!(w, What::Rejoined)).is_some());
+    // The same process, still tracking: nothing is sent again.
+    let out = h.state("auv2", AgentMode::Tracking, 1.3, 9.0);
+    assert!(queries(&out).is_empty(), "{out:?}");
+    let out = h.state("auv2", AgentMode::Tracking, 1.3, 9.5);
+    assert!(queries(&out).is_empty());
+}
+
+#[test]
+fn the_fleet_table_shows_who_is_where_and_why() {
+    let mut h = tracking_until(13.0);
+    h.operator(Target::Vehicle(v("auv1")), CommandKind::Hold, 13.0);
+    let rows = h.shore.fleet_table();
+    assert_eq!(rows.len(), 2);
+    let r1 = &rows[0];
+    assert_eq!(r1.vehicle, v("auv1"));
+    assert_eq!(r1.operator, Some(CommandKind::Hold));
+    assert!(r1.operator_pending);
+    let r2 = &rows[1];
+    assert_eq!(r2.link, "present");
+    assert_eq!(r2.mode, Some(AgentMode::Tracking));
+    assert!(
+        (r2.progress.unwrap() - 0.5).abs() < 1e-9,
+        "{:?}",
+        r2.progress
+    );
+    assert!(r2.error_m.unwrap() < 1e-9);
+    assert_eq!(r2.age_s, Some(0.0));
+    let text = format_table(13.0, &rows);
+    assert!(
+        text.contains("auv1") && text.contains("hold (sent)"),
+        "{text}"
+    );
+    assert!(text.contains("50%"), "{text}");
 }

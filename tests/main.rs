@@ -6,6 +6,7 @@
 //! - [`python_interop`]: a Python eclipse-zenoh client follows and commands a fleet.
 //! - [`zenoh_transport`]: `--transport zenoh` and separate processes against `--transport direct`.
 //! - [`run_cli`], [`gains_cli`]: `shoal run` and `shoal gains` as a user calls them.
+//! - [`sweep_cli`]: `shoal sweep`: a tiny grid's files, the same on any number of threads.
 //! - [`security`]: the mTLS layout of `shoal certs init` attacked, on loopback and across
 //!   network namespaces.
 //! - [`shore_restart`]: a SIGKILLed shore started again resumes from its journal.
@@ -26,5 +27,6 @@ mod python_interop;
 mod run_cli;
 mod security;
 mod shore_restart;
+mod sweep_cli;
 mod watchdog;
 mod zenoh_transport;

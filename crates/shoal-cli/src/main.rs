@@ -14,6 +14,7 @@ mod gains;
 mod router;
 mod run;
 mod shore;
+mod sweep;
 mod tank;
 
 /// What a subcommand returns: the exit code on success (a subcommand may succeed in running
@@ -40,6 +41,10 @@ enum Command {
     /// Run a scenario file in-process (direct lockstep transport): metrics table, `--json`
     /// summary, or CSV, plots and report with `--out DIR`
     Run(run::RunArgs),
+    /// A robustness study: a sweep file's controllers over a grid of model errors, disturbance
+    /// magnitudes and delays, many seeds each, on every core; where GSTA's RMSE is below BBSC's,
+    /// and with `--out DIR` CSV, JSON, tables and plots
+    Sweep(sweep::SweepArgs),
     /// The vehicle process: control loop, failsafes, path assignment, state and telemetry over
     /// Zenoh (lockstep on the tank's samples or real time on its own timer), on the tank link
     /// or on ArduSub over MAVLink (a BlueROV2)
@@ -63,6 +68,7 @@ fn dispatch(command: &Command) -> CommandResult {
     match command {
         Command::Gains(args) => gains::run(args),
         Command::Run(args) => run::run(args),
+        Command::Sweep(args) => sweep::run(args),
         Command::Agent(args) => agent::run(args),
         Command::Tank(args) => tank::run(args),
         Command::Shore(args) => shore::run(args),

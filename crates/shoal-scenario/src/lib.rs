@@ -9,6 +9,8 @@
 //! - [`summary`]: the run summary, the shape of `docs/contracts/run-summary.schema.json`.
 //! - [`output`]: CSV trajectories, PNG plots in the style of the paper's figures, `report.md`.
 //! - [`paper`]: the paper's published RMSE tables.
+//! - [`sweep`]: robustness sweeps (`shoal sweep`): controllers over a grid of model errors,
+//!   disturbances and delays, many seeds each, aggregated.
 
 pub mod agents;
 pub mod error;
@@ -20,6 +22,7 @@ pub mod paper;
 pub mod runner;
 pub mod spec;
 pub mod summary;
+pub mod sweep;
 pub mod validate;
 
 pub use agents::{Lane, sim_failsafe, sim_mission};

@@ -59,9 +59,26 @@ impl Scenario {
                 field: f.field,
                 message: f.message,
             })?;
+        Self::build(spec, file, |field| {
+            shoal_toml::line_of(&fields, text, field)
+        })
+    }
+
+    /// Validates a spec made in code (a sweep's grid point: `crate::sweep`) as if read from
+    /// `file`; errors name the field, without a line.
+    pub fn from_spec(spec: ScenarioSpec, file: &Path) -> Result<Self, ScenarioError> {
+        Self::build(spec, file, |_| None)
+    }
+
+    /// The semantic checks, the vehicle models and the `lmi` designs; `line` places a field.
+    fn build(
+        spec: ScenarioSpec,
+        file: &Path,
+        line: impl Fn(&str) -> Option<usize>,
+    ) -> Result<Self, ScenarioError> {
         let invalid = |p: Problem| ScenarioError::Invalid {
             file: file.to_path_buf(),
-            line: shoal_toml::line_of(&fields, text, &p.field),
+            line: line(&p.field),
             field: p.field,
             message: p.message,
         };

@@ -1,9 +1,11 @@
 //! What `shoal run --out DIR` writes: `summary.json`, one CSV trajectory per vehicle, PNG plots
 //! in the style of the paper's figures (reference vs each controller per axis, errors, control
-//! outputs) and `report.md` with this run's RMSE beside the paper's Tables 3–5.
+//! outputs) and `report.md` with this run's RMSE beside the paper's Tables 3–5; [`sweep`]: what
+//! `shoal sweep --out DIR` writes.
 
 pub mod plot;
 pub mod report;
+pub mod sweep;
 
 use std::fs;
 use std::path::{Path, PathBuf};

@@ -4,6 +4,7 @@
 //!
 //! - [`fleet`]: tank, four agents and a shore as separate processes.
 //! - [`python_interop`]: a Python eclipse-zenoh client follows and commands a fleet.
+//! - [`console`]: the shore's web console in headless Chromium: hold a vehicle, replay.
 //! - [`zenoh_transport`]: `--transport zenoh` and separate processes against `--transport direct`.
 //! - [`run_cli`], [`gains_cli`]: `shoal run` and `shoal gains` as a user calls them.
 //! - [`sweep_cli`]: `shoal sweep`: a tiny grid's files, the same on any number of threads.
@@ -19,6 +20,7 @@
 
 mod support;
 
+mod console;
 mod faults;
 mod fleet;
 mod gains_cli;

@@ -34,9 +34,13 @@ pub fn repo() -> PathBuf {
         .expect("repo root")
 }
 
-/// The Python packages of the interop tests, pinned.
-pub const PYTHON_PACKAGES: &[(&str, &str)] =
-    &[("eclipse-zenoh", "1.10.2"), ("pymavlink", "2.4.50")];
+/// The Python packages of the interop tests, pinned; selenium drives Debian's chromium in
+/// tests/console.rs (4.50: 4.55 needs a certifi newer than PyPI serves here).
+pub const PYTHON_PACKAGES: &[(&str, &str)] = &[
+    ("eclipse-zenoh", "1.10.2"),
+    ("pymavlink", "2.4.50"),
+    ("selenium", "4.50.0"),
+];
 
 fn run_checked(cmd: &mut Command, what: &str) {
     let out = cmd

@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 mod agent;
 mod certs;
 mod gains;
+mod replay;
 mod router;
 mod run;
 mod shore;
@@ -59,6 +60,9 @@ enum Command {
     /// A fleet's certificates: a CA, a key and certificate per node, each node's mTLS Zenoh
     /// config and the router's config with a default-deny access policy (docs/deploy.md)
     Certs(certs::CertsArgs),
+    /// A recording of `shoal shore` played in the console's web page: the post-mission review,
+    /// with the tracking-error plots of the whole mission
+    Replay(replay::ReplayArgs),
     /// The fleet's Zenoh router (the engine and JSON5 config of `zenohd`), e.g. with the
     /// mTLS and access-control config of `shoal certs init`
     Router(router::RouterArgs),
@@ -73,6 +77,7 @@ fn dispatch(command: &Command) -> CommandResult {
         Command::Tank(args) => tank::run(args),
         Command::Shore(args) => shore::run(args),
         Command::Certs(args) => certs::run(args),
+        Command::Replay(args) => replay::run(args),
         Command::Router(args) => router::run(args),
     }
 }

@@ -16,6 +16,13 @@
 //! `--table-every` seconds the fleet table — per vehicle its link, mode, failsafe state, % of
 //! path done, tracking error, age of its last message and what the operator asked — goes to
 //! stderr.
+//!
+//! **The console** (`--console 127.0.0.1:8080`, `shoal_console`): a web page with the vehicles
+//! on a plan and a depth view, the fleet table, the alerts and events, the mission's progress,
+//! and hold, resume, surface and abort per vehicle and for the fleet — the same commands as
+//! stdin's. It listens on loopback unless `--console-public`; every request needs the token
+//! printed with its URL at start (or read from `--console-token-file`).
+//!
 //! Every report is one line on stdout — a sentence, or with `--json` one JSON
 //! object per line (`{"t_s":…,"level":…,"vehicle":…,"event":…,"detail":…}`), the last line
 //! being `{"event":"summary",…}`. Exit code 0 when every vehicle completed its path, 3 when
@@ -23,8 +30,10 @@
 //! mission: nothing is run, the summary is printed again with the code it gave.
 
 use std::io::Write;
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
 
 use clap::{Args, ValueEnum};
 use serde::Serialize;
@@ -38,6 +47,7 @@ use shoal_shore::{Level, Mission, Report, Summary};
 use tokio::sync::{mpsc, watch};
 
 use crate::CommandResult;
+use crate::replay::{ConsoleOptions, announce};
 
 #[derive(Debug, Args)]
 pub struct ShoreArgs {
@@ -74,6 +84,13 @@ pub struct ShoreArgs {
     /// on stdin prints it at once)
     #[arg(long, value_name = "SECONDS", default_value_t = 5.0)]
     pub table_every: f64,
+    /// Serve the live console, a web page (plan and depth views, the fleet table, alerts,
+    /// hold/resume/surface/abort), on ADDR, e.g. 127.0.0.1:8080 (port 0: any free port);
+    /// loopback only unless --console-public. Its URL, with the token, goes to stderr
+    #[arg(long, value_name = "ADDR")]
+    pub console: Option<SocketAddr>,
+    #[command(flatten)]
+    pub console_options: ConsoleOptions,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -270,6 +287,24 @@ pub fn run(args: &ShoreArgs) -> CommandResult {
         .into());
     }
     let mission = Mission::load(&args.mission)?;
+    let console = match args.console {
+        Some(addr) => {
+            let fleet = shoal_console::Fleet {
+                paths: shoal_console::wire::mission_paths(&mission),
+                ..Default::default()
+            };
+            let (token, fleet) = args.console_options.prepare(addr, fleet)?;
+            let info = shoal_console::wire::Info::new(
+                shoal_console::Mode::Live,
+                mission.id.as_str(),
+                mission.fleet.as_str(),
+                &fleet,
+            );
+            let info = serde_json::to_string(&info)?;
+            Some((addr, token, info, fleet))
+        }
+        None => None,
+    };
     let record = args
         .record
         .clone()
@@ -361,14 +396,22 @@ pub fn run(args: &ShoreArgs) -> CommandResult {
         .build()?;
     let (command_tx, command_rx) = mpsc::unbounded_channel();
     let (view_tx, view_rx) = watch::channel(FleetView::default());
+    let console_commands = console.as_ref().map(|_| command_tx.clone());
     command_input(command_tx, view_rx.clone());
     let controls = Controls {
         commands: Some(command_rx),
         view: Some(view_tx),
-        view_period: std::time::Duration::from_millis(200),
+        // The console's frames: 10 Hz (the issue asks ≥ 5 Hz); the table alone, 5 Hz.
+        view_period: std::time::Duration::from_millis(if console.is_some() { 100 } else { 200 }),
     };
     let table_every = args.table_every;
     let run = runtime.block_on(async move {
+        let hub = match (console, console_commands) {
+            (Some((addr, token, info, fleet)), Some(to_shore)) => Some(
+                start_console(addr, token, info, fleet, to_shore, view_rx.clone(), json).await?,
+            ),
+            _ => None,
+        };
         let session = session::open(config, OPEN_TIMEOUT).await?;
         if table_every > 0.0 {
             let view = view_rx.clone();
@@ -387,7 +430,12 @@ pub fn run(args: &ShoreArgs) -> CommandResult {
             *shore,
             options,
             controls,
-            |r| print_report(r, json),
+            |r| {
+                print_report(r, json);
+                if let Some(hub) = &hub {
+                    hub.publish_report(r);
+                }
+            },
             shutdown(),
         )
         .await;
@@ -408,6 +456,44 @@ pub fn run(args: &ShoreArgs) -> CommandResult {
     };
     print_summary(&line, json);
     Ok(exit_code(&line))
+}
+
+/// Binds and serves the console on the shore's runtime: the fleet view becomes its frames, its
+/// commands go to the shore's command path (said on stderr, as stdin's would be carried out:
+/// the shore's `operator_command` report follows).
+async fn start_console(
+    addr: SocketAddr,
+    token: shoal_console::Token,
+    info: String,
+    fleet: shoal_console::Fleet,
+    to_shore: mpsc::UnboundedSender<(Target, CommandKind)>,
+    view: watch::Receiver<FleetView>,
+    json: bool,
+) -> Result<Arc<shoal_console::Hub>, Box<dyn std::error::Error>> {
+    let (tx, mut rx) = mpsc::unbounded_channel::<(Target, CommandKind)>();
+    let hub = shoal_console::Hub::new(token.clone(), info, Some(tx), None);
+    let console = shoal_console::Console::bind(addr, hub.clone())
+        .await
+        .map_err(|e| format!("--console {addr}: {e}"))?;
+    announce("shore", console.local_addr()?, &token, json);
+    tokio::spawn(async move {
+        while let Some((target, command)) = rx.recv().await {
+            eprintln!(
+                "shore: console: {} {target}",
+                shoal_shore::shore::command_name(command)
+            );
+            if to_shore.send((target, command)).is_err() {
+                break;
+            }
+        }
+    });
+    tokio::spawn(shoal_console::follow(view, Arc::new(fleet), hub.clone()));
+    tokio::spawn(async move {
+        if let Err(e) = console.serve(std::future::pending()).await {
+            eprintln!("shore: console: {e}");
+        }
+    });
+    Ok(hub)
 }
 
 /// Ctrl-C or SIGTERM: stop, and still finish the MCAP file.

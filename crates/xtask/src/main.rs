@@ -11,13 +11,17 @@ use std::process::{Command, ExitCode};
 
 /// Debian packages the workspace needs: the SDP solver (clarabel) links OpenBLAS and gfortran;
 /// `shoal run --out` draws plot text with DejaVu Sans, loaded at run time (without it the plots
-/// have no text); the security tests make network namespaces with iproute2's `ip`.
+/// have no text); the security tests make network namespaces with iproute2's `ip`; the
+/// console's browser test drives Debian's headless Chromium through its chromedriver (no
+/// browser download; Selenium itself goes into the tests' Python venv, target/python-venv).
 const DEBIAN_PACKAGES: &[&str] = &[
     "libopenblas-dev",
     "libgfortran-12-dev",
     "pkg-config",
     "fonts-dejavu-core",
     "iproute2",
+    "chromium",
+    "chromium-driver",
 ];
 
 fn main() -> ExitCode {

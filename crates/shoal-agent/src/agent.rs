@@ -20,6 +20,7 @@ use shoal_msgs::{
     SensorSample, Telemetry, ThrustCommand, VehicleState, Wrench,
 };
 
+use crate::actuator::ActuatorMonitor;
 use crate::control::{ControlStack, Output};
 use crate::error::Error;
 use crate::failsafe::{Action, Directive, Event, Failsafe, FailsafeConfig, Observation};
@@ -59,6 +60,9 @@ pub struct Agent {
     missed_deadlines: u64,
     last_sample_s: Option<f64>,
     last: Option<Output>,
+    actuator: ActuatorMonitor,
+    /// The tracked axes saturated in the last step.
+    saturated_axes: Vec<shoal_msgs::Axis>,
 }
 
 impl Agent {
@@ -86,6 +90,8 @@ impl Agent {
             missed_deadlines: 0,
             last_sample_s: None,
             last: None,
+            actuator: ActuatorMonitor::default(),
+            saturated_axes: Vec::new(),
         })
     }
 
@@ -233,6 +239,9 @@ impl Agent {
             .failsafe
             .handle(Event::Operator(env.body.command), self.now_s);
         let (transitions, refused) = self.apply(actions);
+        if env.body.command == shoal_msgs::CommandKind::Resume && refused.is_none() {
+            self.actuator.clear();
+        }
         let verdict = refused.map(|detail| Rejection {
             reason: NackReason::Failsafe,
             detail,
@@ -270,10 +279,14 @@ impl Agent {
             .handle(Event::ControlDeadline { met: true }, t_s);
         transitions.extend(self.apply(a).0);
 
-        let output = match self.targets(t_s) {
-            Some(targets) => self.stack.step(t_s, &targets),
+        let targets = self.targets(t_s);
+        let output = match &targets {
+            Some(targets) => self.stack.step(t_s, targets),
             None => self.stack.zero(),
         };
+        if let Some(targets) = &targets {
+            transitions.extend(self.check_actuators(t_s, targets, &output));
+        }
         // A controller fault (latched in the stack, which then commands zero) or a non-finite
         // number stops the vehicle with an alarm; the failsafe's `resume` cannot restart a
         // faulted law (as in the direct runner: it gives up for good).
@@ -307,6 +320,55 @@ impl Agent {
             output,
             transitions,
         }
+    }
+
+    /// The actuator monitor's step: the axes the directive tracks (the path's, or depth and
+    /// heading in a hold), their errors against the law's pose estimate. A body wrench
+    /// component is taken for the earth axis of the same index (the paper's vehicles stay
+    /// level: roll and pitch near zero).
+    fn check_actuators(
+        &mut self,
+        t_s: f64,
+        targets: &Targets,
+        output: &Output,
+    ) -> Vec<FailsafeTransition> {
+        let mut tracked = [false; 6];
+        match (self.directive, &self.mission) {
+            (Directive::Path, Some(m)) if m.mode(t_s) == AgentMode::Tracking => {
+                for a in m.axes() {
+                    tracked[a.index()] = true;
+                }
+            }
+            (Directive::Hold { .. }, _) => {
+                tracked[axis::Z] = true;
+                tracked[axis::YAW] = true;
+            }
+            _ => {}
+        }
+        if self.stack.measurement().is_none() {
+            tracked = [false; 6];
+        }
+        let error: [f64; 6] = std::array::from_fn(|i| {
+            let (xd, x) = (targets.axes[i].value, output.estimate[i]);
+            if shoal_msgs::Axis::ALL[i].is_angle() {
+                shoal_control::reference::angle_error(xd, x)
+            } else {
+                xd - x
+            }
+        });
+        self.saturated_axes = shoal_msgs::Axis::ALL
+            .into_iter()
+            .filter(|a| tracked[a.index()] && output.saturated[a.index()])
+            .collect();
+        let config = self.failsafe.config().clone();
+        let Some(fault) = self
+            .actuator
+            .step(t_s, tracked, output.saturated, error, &config)
+        else {
+            return Vec::new();
+        };
+        let a = self.failsafe.handle(Event::ActuatorFault(fault.axis), t_s);
+        self.apply(a).0
     }
 
     /// The targets of the current directive at `t_s`; `None`: thrusters at zero.
@@ -413,6 +475,8 @@ impl Agent {
                 .unwrap_or_default(),
             missed_deadlines: self.missed_deadlines,
             sensor_age_s: self.last_sample_s.map(|t| (self.now_s - t).max(0.0)),
+            saturated_axes: self.saturated_axes.clone(),
+            actuator_fault: self.actuator.fault().cloned(),
         }
     }
 }

@@ -49,6 +49,28 @@ pub enum Response {
     Stop,
 }
 
+/// What an actuator fault ([`crate::actuator`]) makes the vehicle do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActuatorResponse {
+    /// Flag it (telemetry, the shore's alert) and go on with the path, degraded.
+    CarryOn,
+    Hold,
+    Surface,
+    Stop,
+}
+
+impl ActuatorResponse {
+    fn response(self) -> Option<Response> {
+        match self {
+            ActuatorResponse::CarryOn => None,
+            ActuatorResponse::Hold => Some(Response::Hold),
+            ActuatorResponse::Surface => Some(Response::Surface),
+            ActuatorResponse::Stop => Some(Response::Stop),
+        }
+    }
+}
+
 /// An earth-frame box the vehicle must stay in (NED, m). Axes without a position fix (no x-y
 /// on LIRMIA III) are not checked.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -111,6 +133,15 @@ pub struct FailsafeConfig {
     pub ascent_rate_m_s: f64,
     /// Depth at which surfacing is complete, m.
     pub surface_depth_m: f64,
+    /// Actuator faults ([`crate::actuator`]): the window over which an axis must stay
+    /// saturated without its error shrinking, s.
+    pub actuator_window_s: f64,
+    /// Fraction of the window's control steps the axis must be saturated in, (0, 1].
+    pub actuator_saturated_fraction: f64,
+    /// Smallest |e| that counts, m (x, y, z) and rad (roll, pitch, yaw).
+    pub actuator_min_error_m: f64,
+    pub actuator_min_error_rad: f64,
+    pub on_actuator_fault: ActuatorResponse,
 }
 
 impl Default for FailsafeConfig {
@@ -132,6 +163,14 @@ impl Default for FailsafeConfig {
             on_geofence: Response::Surface,
             ascent_rate_m_s: 0.25,
             surface_depth_m: 0.3,
+            actuator_window_s: 5.0,
+            actuator_saturated_fraction: 0.9,
+            actuator_min_error_m: 0.1,
+            actuator_min_error_rad: 0.1,
+            // Flag only: a vehicle that cannot follow its path for another reason (a delay
+            // with a large model error, measured by `shoal sweep`) trips the same rule, and its
+            // mission should not end on a guess. A deployment picks hold or surface.
+            on_actuator_fault: ActuatorResponse::CarryOn,
         }
     }
 }
@@ -144,6 +183,25 @@ impl FailsafeConfig {
         check_positive("failsafe.sensor_timeout_s", self.sensor_timeout_s)?;
         check_positive("failsafe.max_depth_m", self.max_depth_m)?;
         check_positive("failsafe.ascent_rate_m_s", self.ascent_rate_m_s)?;
+        check_positive("failsafe.actuator_window_s", self.actuator_window_s)?;
+        let f = self.actuator_saturated_fraction;
+        if !(f > 0.0 && f <= 1.0) {
+            return Err(Error::config(
+                "failsafe.actuator_saturated_fraction",
+                format!("must be in (0, 1], got {f}"),
+            ));
+        }
+        for (name, v) in [
+            ("actuator_min_error_m", self.actuator_min_error_m),
+            ("actuator_min_error_rad", self.actuator_min_error_rad),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::config(
+                    format!("failsafe.{name}"),
+                    format!("must be a finite number >= 0, got {v}"),
+                ));
+            }
+        }
         if !(self.depth_hysteresis_m.is_finite() && self.depth_hysteresis_m >= 0.0) {
             return Err(Error::config(
                 "failsafe.depth_hysteresis_m",
@@ -280,6 +338,8 @@ pub enum Event {
     ControllerOutput { finite: bool },
     /// An operator command, already checked by [`shoal_msgs::Inbox`].
     Operator(CommandKind),
+    /// The actuator monitor found a fault on this axis ([`crate::actuator`]).
+    ActuatorFault(shoal_msgs::Axis),
 }
 
 impl Event {
@@ -331,6 +391,8 @@ struct Faults {
     geofence: bool,
     /// Latched until `resume`.
     non_finite: bool,
+    /// Latched until `resume`.
+    actuator: bool,
 }
 
 impl Faults {
@@ -342,6 +404,7 @@ impl Faults {
             (self.depth_limit, FailsafeCause::DepthLimit),
             (self.geofence, FailsafeCause::Geofence),
             (self.non_finite, FailsafeCause::NonFiniteOutput),
+            (self.actuator, FailsafeCause::ActuatorFault),
         ]
         .into_iter()
         .filter_map(|(on, c)| on.then_some(c))
@@ -473,6 +536,17 @@ impl Failsafe {
                 return out;
             }
             Event::Operator(_) => {}
+            Event::ActuatorFault(axis) => {
+                self.faults.actuator = true;
+                if let Some(r) = self.config.on_actuator_fault.response() {
+                    self.enter(
+                        response_mode(r),
+                        FailsafeCause::ActuatorFault,
+                        format!("actuator fault on {axis}: saturated without the error shrinking"),
+                        &mut out,
+                    );
+                }
+            }
         }
         self.update_faults(before, &mut out);
         if let Event::Operator(cmd) = event {
@@ -660,6 +734,12 @@ impl Failsafe {
             (f.depth_limit, response_mode(c.on_depth_limit)),
             (f.geofence, response_mode(c.on_geofence)),
             (f.non_finite, FailsafeMode::Stopped),
+            (
+                f.actuator && c.on_actuator_fault != ActuatorResponse::CarryOn,
+                c.on_actuator_fault
+                    .response()
+                    .map_or(FailsafeMode::Nominal, response_mode),
+            ),
         ]
         .into_iter()
         .filter_map(|(on, m)| on.then_some(m))
@@ -792,11 +872,13 @@ impl Failsafe {
                 );
             }
             CommandKind::Resume => {
-                // Resuming clears the latched non-finite fault: the next output is judged afresh.
-                let latched = self.faults.non_finite;
+                // Resuming clears the latched faults (non-finite output, actuator): the next
+                // outputs are judged afresh.
+                let latched = (self.faults.non_finite, self.faults.actuator);
                 self.faults.non_finite = false;
+                self.faults.actuator = false;
                 if self.required() != FailsafeMode::Nominal {
-                    self.faults.non_finite = latched;
+                    (self.faults.non_finite, self.faults.actuator) = latched;
                     return refuse(
                         out,
                         format!("active faults {} do not allow resuming", faults(self)),
@@ -961,6 +1043,36 @@ mod tests {
             let err = c.validate().unwrap_err().to_string();
             assert!(err.contains(field), "{err}");
         }
+    }
+
+    #[test]
+    fn an_actuator_fault_gets_its_configured_response_and_resume_clears_it() {
+        // Default: flagged only, no transition.
+        let mut f = armed(FailsafeConfig::default());
+        f.handle(obs(2.0, 0.5), 0.1);
+        let out = f.handle(Event::ActuatorFault(shoal_msgs::Axis::Z), 0.2);
+        assert!(transitions(&out).is_empty(), "{out:?}");
+        assert_eq!(f.active(), [C::ActuatorFault]);
+        // Configured to surface: it surfaces, and a hold cannot undo it.
+        let mut f = armed(FailsafeConfig {
+            on_actuator_fault: ActuatorResponse::Surface,
+            ..FailsafeConfig::default()
+        });
+        f.handle(obs(2.0, 0.5), 0.1);
+        let out = f.handle(Event::ActuatorFault(shoal_msgs::Axis::Z), 0.2);
+        assert_eq!(
+            transitions(&out),
+            [(M::Nominal, M::Surfacing, C::ActuatorFault)]
+        );
+        let out = f.handle(Event::Operator(CommandKind::Hold), 0.3);
+        assert!(matches!(&out[..], [Action::Refused { .. }]), "{out:?}");
+        // The operator's resume clears the latch: carry on, degraded.
+        let out = f.handle(Event::Operator(CommandKind::Resume), 0.4);
+        assert_eq!(
+            transitions(&out),
+            [(M::Surfacing, M::Nominal, C::OperatorResume)]
+        );
+        assert!(f.active().is_empty());
     }
 
     #[test]

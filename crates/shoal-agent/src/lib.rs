@@ -22,6 +22,7 @@
 //!
 //! The shell that runs it over Zenoh is `shoal_link::AgentNode`.
 
+pub mod actuator;
 pub mod agent;
 pub mod control;
 pub mod error;

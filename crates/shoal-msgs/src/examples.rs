@@ -107,6 +107,8 @@ pub fn telemetry() -> Telemetry {
         thrust_n: vec![3.25, 3.25, -1.5, 1.5],
         missed_deadlines: 0,
         sensor_age_s: Some(0.004),
+        saturated_axes: Vec::new(),
+        actuator_fault: None,
     }
 }
 

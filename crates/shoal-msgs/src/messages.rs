@@ -165,6 +165,23 @@ pub struct Telemetry {
     pub missed_deadlines: u64,
     /// Time since the last sensor sample, s (`null` before the first).
     pub sensor_age_s: Option<f64>,
+    /// Tracked axes whose wrench was cut by a saturated thruster in the last control step.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub saturated_axes: Vec<Axis>,
+    /// An actuator fault the agent detected (latched until `resume`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actuator_fault: Option<ActuatorFault>,
+}
+
+/// An actuator fault: an axis whose thrusters stayed saturated while its tracking error did not
+/// shrink (a dead or weak thruster, a fouled propeller, a load the vehicle cannot carry).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorFault {
+    pub axis: Axis,
+    /// When it was detected, s (fleet time).
+    pub since_s: f64,
+    pub detail: String,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -418,6 +435,9 @@ pub enum FailsafeCause {
     OperatorSurface,
     OperatorAbort,
     OperatorResume,
+    /// An axis stayed saturated while its tracking error did not shrink (see
+    /// [`ActuatorFault`]).
+    ActuatorFault,
 }
 
 /// `failsafe`: one transition of the failsafe state machine — the exit from `from` and the
@@ -486,10 +506,17 @@ impl Validate for Telemetry {
         let t = at.field("thrust_n");
         t.max_len(self.thrust_n.len(), MAX_THRUSTERS)?;
         t.all_finite(&self.thrust_n)?;
-        match self.sensor_age_s {
-            Some(age) => at.field("sensor_age_s").non_negative(age),
-            None => Ok(()),
+        if let Some(age) = self.sensor_age_s {
+            at.field("sensor_age_s").non_negative(age)?;
         }
+        at.field("saturated_axes")
+            .max_len(self.saturated_axes.len(), Axis::ALL.len())?;
+        if let Some(f) = &self.actuator_fault {
+            let at = at.field("actuator_fault");
+            at.field("since_s").finite(f.since_s)?;
+            detail(at.field("detail"), &f.detail)?;
+        }
+        Ok(())
     }
 }
 

@@ -249,6 +249,11 @@ pub enum What {
         command: CommandKind,
         attempts: u32,
     },
+    /// The vehicle's telemetry flags an actuator fault (an axis saturated while its error did
+    /// not shrink: `shoal_agent::actuator`); its failsafe, if configured, reports the response.
+    ActuatorFault {
+        axis: Axis,
+    },
     /// A paused vehicle goes on with the rest of its path from where it stopped.
     PathResumed {
         /// τ of the path where it paused, s.
@@ -1012,8 +1017,22 @@ impl Shore {
             VehicleTopic::Telemetry => {
                 match self.inbox.receive::<Telemetry>(key, payload, self.now_s) {
                     Ok(env) => {
-                        if let Some(e) = self.registry.get_mut(&vehicle) {
-                            e.telemetry = Some(env.body);
+                        let Some(e) = self.registry.get_mut(&vehicle) else {
+                            return;
+                        };
+                        let was = e.telemetry.as_ref().and_then(|t| t.actuator_fault.clone());
+                        let fault = env.body.actuator_fault.clone();
+                        e.telemetry = Some(env.body);
+                        if let Some(f) = fault
+                            && was.is_none_or(|w| w.since_s != f.since_s)
+                        {
+                            self.report(
+                                out,
+                                Level::Alarm,
+                                Some(&vehicle),
+                                What::ActuatorFault { axis: f.axis },
+                                f.detail,
+                            );
                         }
                     }
                     Err(e) => self.bad(out, Some(&vehicle), key, e.to_string()),

@@ -1292,3 +1292,45 @@ fn the_fleet_table_shows_who_is_where_and_why() {
     );
     assert!(text.contains("50%"), "{text}");
 }
+
+#[test]
+fn an_actuator_fault_in_telemetry_is_raised_once() {
+    let mut h = tracking_until(5.0);
+    let key = "shoal/lab/auv1/telemetry".to_string();
+    let send = |h: &mut Harness, t: f64, fault: bool| {
+        let header = h.header("auv1", &key, t);
+        let mut body = shoal_msgs::examples::telemetry();
+        body.actuator_fault = fault.then(|| shoal_msgs::ActuatorFault {
+            axis: shoal_msgs::Axis::Z,
+            since_s: 5.5,
+            detail: "z: saturated in 100 % of the last 5 s".into(),
+        });
+        let payload = encode(&header, &body).unwrap();
+        h.shore.handle(
+            Event::Sample {
+                key: key.clone(),
+                payload,
+            },
+            t,
+        )
+    };
+    let out = send(&mut h, 5.4, false);
+    assert!(find(&out, |w| matches!(w, What::ActuatorFault { .. })).is_none());
+    let out = send(&mut h, 6.0, true);
+    let r = find(&out, |w| {
+        matches!(
+            w,
+            What::ActuatorFault {
+                axis: shoal_msgs::Axis::Z
+            }
+        )
+    })
+    .expect("raised");
+    assert_eq!(r.level, Level::Alarm);
+    assert!(r.detail.contains("saturated"), "{}", r.detail);
+    let out = send(&mut h, 7.0, true);
+    assert!(
+        find(&out, |w| matches!(w, What::ActuatorFault { .. })).is_none(),
+        "once"
+    );
+}

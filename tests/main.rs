@@ -7,6 +7,7 @@
 //! - [`console`]: the shore's web console in headless Chromium: hold a vehicle, replay.
 //! - [`zenoh_transport`]: `--transport zenoh` and separate processes against `--transport direct`.
 //! - [`run_cli`], [`gains_cli`]: `shoal run` and `shoal gains` as a user calls them.
+//! - [`plan_cli`]: `shoal plan`: missions planned, refused with their reasons, the contract.
 //! - [`sweep_cli`]: `shoal sweep`: a tiny grid's files, the same on any number of threads.
 //! - [`security`]: the mTLS layout of `shoal certs init` attacked, on loopback and across
 //!   network namespaces.
@@ -25,6 +26,7 @@ mod faults;
 mod fleet;
 mod gains_cli;
 mod mavlink;
+mod plan_cli;
 mod python_interop;
 mod run_cli;
 mod security;

@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 mod agent;
 mod certs;
 mod gains;
+mod plan;
 mod replay;
 mod router;
 mod run;
@@ -57,6 +58,10 @@ enum Command {
     /// The shore station: discovers the vehicles, deconflicts and assigns a mission's paths,
     /// watches the fleet and raises alerts, and records every message to an MCAP file
     Shore(shore::ShoreArgs),
+    /// A mission file planned and checked without a fleet: each vehicle's path (patterns
+    /// expanded), start, duration and length, every pair's closest approach, the conflicts
+    /// and the limits exceeded
+    Plan(plan::PlanArgs),
     /// A fleet's certificates: a CA, a key and certificate per node, each node's mTLS Zenoh
     /// config and the router's config with a default-deny access policy (docs/deploy.md)
     Certs(certs::CertsArgs),
@@ -76,6 +81,7 @@ fn dispatch(command: &Command) -> CommandResult {
         Command::Agent(args) => agent::run(args),
         Command::Tank(args) => tank::run(args),
         Command::Shore(args) => shore::run(args),
+        Command::Plan(args) => plan::run(args),
         Command::Certs(args) => certs::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Router(args) => router::run(args),

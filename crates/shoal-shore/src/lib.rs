@@ -7,7 +7,12 @@
 //!
 //! - [`mission`]: mission files (`scenarios/missions/*.toml`), strict, with errors that name
 //!   the file, the line and the field.
-//! - [`deconflict`]: the pure deconfliction function (reject, or delay later vehicles).
+//! - [`plan`]: the patterns people plan (lawnmower surveys, split surveys, loiter, station,
+//!   timed transits, formations, the paper's depth profile) made into paths; the kinematics
+//!   of a path (exact speed and acceleration bounds).
+//! - [`limits`]: each vehicle's limits (mission, agent file, its own), checked before sending.
+//! - [`deconflict`]: the pure deconfliction function (reject, or delay later vehicles), with
+//!   hull radii, a bound between samples, and a windowed sweep that scales.
 //! - [`retime`]: the rest of a path from a later epoch (late or rejoining vehicles).
 //! - [`shore`]: the sans-I/O core, [`Shore::handle`]`(event, now) -> Vec<Action>`.
 //! - [`record`]: the MCAP recorder.
@@ -20,14 +25,16 @@
 pub mod deconflict;
 pub mod error;
 pub mod journal;
+pub mod limits;
 pub mod mission;
 pub mod node;
+pub mod plan;
 pub mod record;
 pub mod retime;
 pub mod shore;
 
 pub use error::ShoreError;
 pub use journal::Journal;
-pub use mission::Mission;
+pub use mission::{Mission, Plan};
 pub use record::Recorder;
 pub use shore::{Action, Event, Level, Outcome, Report, Shore, Summary, What};

@@ -1620,7 +1620,7 @@ impl Shore {
                 return self.finish(out);
             }
         };
-        let epoch_s = self.now_s + self.mission.start_lead_s;
+        let epoch_s = self.mission.start_epoch_s(self.now_s);
         self.phase = Phase::Running { epoch_s };
         self.planned_s = Some(self.now_s);
         self.dirty = true;

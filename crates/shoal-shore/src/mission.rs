@@ -745,7 +745,7 @@ impl Mission {
                                     format!("must be a finite number >= 0, got {}", f.delay_s),
                                 ));
                             }
-                            plan_finite(&at("pattern.offset_ned_m"), &f.offset_ned_m)?;
+                            crate::plan::finite(&at("pattern.offset_ned_m"), &f.offset_ned_m)?;
                             if !ids.iter().any(|id| id.as_str() == f.leader) {
                                 return Err(Problem::new(
                                     at("pattern.leader"),
@@ -1006,10 +1006,6 @@ fn origin_of(
     (d, origin)
 }
 
-fn plan_finite(field: &str, v: &[f64]) -> Result<(), Problem> {
-    crate::plan::finite(field, v).map_err(|p| Problem::new(field, p.message))
-}
-
 /// A vehicle's start, hull and limits: from its entry and the files it names.
 struct Side {
     start: Start,
@@ -1028,7 +1024,7 @@ impl Side {
     ) -> Result<Self, Problem> {
         let at = |f: &str| format!("vehicles[{i}].{f}");
         if let Some(p) = v.start_ned_m {
-            plan_finite(&at("start_ned_m"), &p)?;
+            crate::plan::finite(&at("start_ned_m"), &p)?;
             if p[2] < 0.0 {
                 return Err(Problem::new(
                     at("start_ned_m"),
@@ -1037,7 +1033,7 @@ impl Side {
             }
         }
         if let Some(y) = v.start_yaw_rad {
-            plan_finite(&at("start_yaw_rad"), &[y])?;
+            crate::plan::finite(&at("start_yaw_rad"), &[y])?;
         }
         let mut limits = Limits::default();
         limits.overlay(fleet_limits, "[limits]");

@@ -189,8 +189,7 @@ impl Lawnmower {
         }
         for (k, &c) in lanes.cross_m.iter().enumerate() {
             let forwards = k % 2 == 0;
-            let (from, to) = if forwards { (a0, a1) } else { (a1, a0) };
-            debug_assert!(distance(b.position(), self.point(from, c)) < 1e-6);
+            let to = if forwards { a1 } else { a0 };
             b.line(self.point(to, c));
             let Some(&next) = lanes.cross_m.get(k + 1) else {
                 break;

@@ -236,6 +236,24 @@ fn a_path_beyond_its_limits_is_refused_naming_vehicle_limit_and_time() {
 }
 
 #[test]
+fn an_absolute_start_is_printed_as_utc_and_unix_time() {
+    let dir = scratch("plan-utc");
+    let file = dir.join("utc.toml");
+    let text = CROSSING.replace("\"reject\"", "\"time-shift\"").replace(
+        "fleet = \"lab\"",
+        "fleet = \"lab\"\nstart_utc = 2025-07-01T11:30:00+02:00",
+    );
+    std::fs::write(&file, text).unwrap();
+    let out = shoal(&["plan", file.to_str().unwrap(), "--json"]);
+    assert!(out.status.success(), "{out:?}");
+    let p = plan_json(&out);
+    assert_eq!(p["start"]["kind"], "utc");
+    assert_eq!(p["start"]["utc"], "2025-07-01T11:30:00+02:00");
+    // `date -u -d 2025-07-01T09:30:00Z +%s`
+    assert_eq!(p["start"]["unix_s"], 1_751_362_200.0);
+}
+
+#[test]
 fn a_bad_file_names_file_line_and_field() {
     let dir = scratch("plan-bad");
     let file = dir.join("bad.toml");

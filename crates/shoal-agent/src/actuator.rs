@@ -1,15 +1,17 @@
 //! Actuator faults, sans-I/O: an axis whose wrench stays cut by saturated thrusters while its
-//! tracking error does not shrink. A dead or weak thruster, a fouled propeller or a load the
+//! tracking error grows. A dead or weak thruster, a fouled propeller or a load the
 //! vehicle cannot carry all look like this; what the vehicle does then is the failsafe's
 //! `on_actuator_fault` (carry on degraded, hold, surface, stop).
 //!
 //! The rule, per tracked axis, over a sliding window of `actuator_window_s`: the axis was
-//! saturated in at least `actuator_saturated_fraction` of the control steps, and its |e| now is
-//! at least the axis's minimum (`actuator_min_error_m` / `_rad`) and no smaller than at the
-//! window's start. Saturation alone is normal (LIRMIA III saturates heave at the crests of the
+//! saturated in at least `actuator_saturated_fraction` of the control steps, and its |e| grew
+//! over the window by at least the axis's minimum (`actuator_min_error_m` / `_rad`). A vehicle
+//! that chatters at saturation around a steady error (the BlueROV2 with the spiral scenario's
+//! GSTA gains in yaw at rest, docs/missions.md) is not losing; one whose thrusters cannot hold
+//! it is. Saturation alone is normal (LIRMIA III saturates heave at the crests of the
 //! paper's depth sine, up to a third of the run: `shoal run scenarios/paper/depth-sine.toml`,
 //! column `sat (s)`); saturation that lasts and does not win is not. The defaults (5 s, 90 %,
-//! 0.1 m, 0.1 rad) are ten times the paper's 0.5 s hand push, and errors twice the paper's
+//! 0.1 m, 0.1 rad) are ten times the paper's 0.5 s hand push, and a growth of twice the paper's
 //! RMSE; none of the paper scenarios trips them, a vehicle that cannot follow its path does.
 //!
 //! The default response is `carry_on` (flagged in telemetry, raised by the shore): the same
@@ -109,15 +111,14 @@ impl ActuatorMonitor {
             };
             let fraction = sat as f64 / n as f64;
             if fraction >= config.actuator_saturated_fraction
-                && abs_error[i] >= min_error
-                && abs_error[i] >= first.abs_error[i]
+                && abs_error[i] - first.abs_error[i] >= min_error
             {
                 let unit = axis.unit();
                 let fault = ActuatorFault {
                     axis,
                     since_s: t_s,
                     detail: format!(
-                        "{axis}: saturated in {:.0} % of the last {} s while |e| went from {:.3} to {:.3} {unit} (limit {min_error} {unit})",
+                        "{axis}: saturated in {:.0} % of the last {} s while |e| grew from {:.3} to {:.3} {unit} (by {min_error} {unit} or more)",
                         100.0 * fraction,
                         config.actuator_window_s,
                         first.abs_error[i],
@@ -165,9 +166,9 @@ mod tests {
     #[test]
     fn saturation_that_does_not_win_is_a_fault() {
         let mut m = ActuatorMonitor::default();
-        let f = run(&mut m, 0.0, 20.0, |_| true, |t| 0.05 + 0.01 * t).expect("a fault");
+        let f = run(&mut m, 0.0, 20.0, |_| true, |t| 0.05 + 0.03 * t).expect("a fault");
         assert_eq!(f.axis, Axis::Z);
-        // The first whole window ends at 5 s; the error passes 0.1 m at 5 s.
+        // The first whole window ends at 5 s: the error grew by 0.15 m over it.
         assert!((5.0..5.5).contains(&f.since_s), "{}", f.since_s);
         assert!(f.detail.contains("saturated in 100 %"), "{}", f.detail);
         assert_eq!(m.fault(), Some(&f), "latched");
@@ -188,9 +189,12 @@ mod tests {
         let mut m = ActuatorMonitor::default();
         let crest = |t: f64| (t * std::f64::consts::PI / 2.0).sin() > 0.0;
         assert!(run(&mut m, 0.0, 30.0, crest, |t| 0.1 * t).is_none());
-        // Saturated, not shrinking, but small.
+        // Saturated around a steady error (chatter at the limit), however large.
         let mut m = ActuatorMonitor::default();
-        assert!(run(&mut m, 0.0, 30.0, |_| true, |_| 0.05).is_none());
+        assert!(run(&mut m, 0.0, 30.0, |_| true, |_| 0.5).is_none());
+        // Saturated and growing, but by less than the minimum per window.
+        let mut m = ActuatorMonitor::default();
+        assert!(run(&mut m, 0.0, 30.0, |_| true, |t| 0.05 + 0.01 * t).is_none());
         // An untracked axis is never judged.
         let mut m = ActuatorMonitor::default();
         let c = FailsafeConfig::default();

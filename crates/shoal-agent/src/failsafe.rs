@@ -134,11 +134,12 @@ pub struct FailsafeConfig {
     /// Depth at which surfacing is complete, m.
     pub surface_depth_m: f64,
     /// Actuator faults ([`crate::actuator`]): the window over which an axis must stay
-    /// saturated without its error shrinking, s.
+    /// saturated while its error grows, s.
     pub actuator_window_s: f64,
     /// Fraction of the window's control steps the axis must be saturated in, (0, 1].
     pub actuator_saturated_fraction: f64,
-    /// Smallest |e| that counts, m (x, y, z) and rad (roll, pitch, yaw).
+    /// Smallest growth of |e| over the window that counts, m (x, y, z) and rad (roll, pitch,
+    /// yaw).
     pub actuator_min_error_m: f64,
     pub actuator_min_error_rad: f64,
     pub on_actuator_fault: ActuatorResponse,

@@ -173,8 +173,7 @@ pub struct Telemetry {
     pub actuator_fault: Option<ActuatorFault>,
 }
 
-/// An actuator fault: an axis whose thrusters stayed saturated while its tracking error did not
-/// shrink (a dead or weak thruster, a fouled propeller, a load the vehicle cannot carry).
+/// An actuator fault: an axis whose thrusters stayed saturated while its tracking error grew (a dead or weak thruster, a fouled propeller, a load the vehicle cannot carry).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorFault {
@@ -435,7 +434,7 @@ pub enum FailsafeCause {
     OperatorSurface,
     OperatorAbort,
     OperatorResume,
-    /// An axis stayed saturated while its tracking error did not shrink (see
+    /// An axis stayed saturated while its tracking error grew (see
     /// [`ActuatorFault`]).
     ActuatorFault,
 }

@@ -249,8 +249,8 @@ pub enum What {
         command: CommandKind,
         attempts: u32,
     },
-    /// The vehicle's telemetry flags an actuator fault (an axis saturated while its error did
-    /// not shrink: `shoal_agent::actuator`); its failsafe, if configured, reports the response.
+    /// The vehicle's telemetry flags an actuator fault (an axis saturated while its error grew:
+    /// `shoal_agent::actuator`); its failsafe, if configured, reports the response.
     ActuatorFault {
         axis: Axis,
     },

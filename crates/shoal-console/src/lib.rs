@@ -76,6 +76,10 @@ pub async fn play(
     let mut ticker = tokio::time::interval(period);
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut last = tokio::time::Instant::now();
+    // The clock starts with the first page: a short recording at a high speed would otherwise
+    // have played to its end before anyone watched (the browser test raced it on a loaded
+    // machine).
+    let mut watched = false;
     loop {
         tokio::select! {
             _ = ticker.tick() => {}
@@ -93,7 +97,8 @@ pub async fn play(
             },
         }
         let now = tokio::time::Instant::now();
-        if playback.playing {
+        watched |= hub.watchers() > 0;
+        if playback.playing && watched {
             playback.t_s += (now - last).as_secs_f64() * playback.speed;
             if playback.t_s >= t1 {
                 playback.t_s = t1;

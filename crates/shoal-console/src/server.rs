@@ -85,6 +85,11 @@ impl Hub {
         })
     }
 
+    /// Pages connected now (each WebSocket holds one frame subscription).
+    pub fn watchers(&self) -> usize {
+        self.frames.receiver_count()
+    }
+
     /// A new frame for every page (the pages skip to the newest).
     pub fn publish_frame(&self, json: String) {
         self.frames.send_replace(json.into());

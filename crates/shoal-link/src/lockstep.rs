@@ -8,6 +8,8 @@
 //! as `None` (the world holds its previous command) and counted as a missed deadline; its late
 //! answer is counted and dropped. Results therefore never depend on machine speed as long as
 //! every agent answers within the deadline (generous in tests: [`TankOptions::lockstep`]).
+//! The commands are decoded and checked in the thrust subscriber's callback, on Zenoh's
+//! receiving threads as they arrive; the tank's task is woken once a tick, by the last one.
 //!
 //! In [`Pace::RealTime`] the tank ticks on the wall clock instead (hardware in the loop):
 //! it never waits past the period and takes each vehicle's newest command of that period,
@@ -16,7 +18,8 @@
 //!
 //! **Agent side** ([`TankLink`]): receives its vehicle's samples (checked by an
 //! [`Inbox`]: sender `tank`, increasing sequence numbers) and sends commands with the
-//! [`ControlReport`] attached.
+//! [`ControlReport`] attached. [`crate::AgentNode::declare_on_tank`] does the same in the
+//! samples' callback, without a [`TankLink`].
 //!
 //! Startup is synchronised on events, never on sleeps: the tank declares its subscriber and
 //! publishers, then waits (bounded) for every agent's liveliness token and for a subscriber on
@@ -24,19 +27,21 @@
 //! command.
 
 use std::collections::HashMap;
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
 use shoal_msgs::{
     Clock, ClockGuard, ControlReport, FleetId, Inbox, Key, NodeId, SensorSample, TankTopic,
     ThrustCommand, VehicleId, VehicleTopic, keys,
 };
+use tokio::sync::Notify;
 use zenoh::Session;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::pubsub::Subscriber;
 use zenoh::sample::Sample;
 
 use crate::error::LinkError;
-use crate::typed::{Outbox, Qos, key_and_payload, wait_alive};
+use crate::typed::{Outbox, Qos, wait_alive};
 
 /// A command as the tank received it.
 #[derive(Debug, Clone, PartialEq)]
@@ -130,16 +135,98 @@ impl TankStats {
     }
 }
 
+/// The thrust commands of the tick being collected, filled by the thrust subscriber's callback
+/// on Zenoh's receiving threads (no hop to the tank's task per command: the tank is woken once,
+/// when the last vehicle answered).
+struct Collector {
+    inbox: Inbox,
+    /// `shoal/<fleet>/tank/<vehicle>/thrust` → the vehicle's index.
+    index: HashMap<String, usize>,
+    pace: Pace,
+    /// The tick whose commands are awaited (lockstep) and its time t_k (freshness).
+    tick: u64,
+    t_s: f64,
+    /// Lockstep: whether the tick's commands are still awaited (false once the tank stepped:
+    /// whatever comes then is late).
+    open: bool,
+    /// When the tick's samples were put (latency).
+    sent: Instant,
+    got: Vec<Option<Received>>,
+    pending: usize,
+    refused: u64,
+    late: u64,
+    latency_us: Vec<u32>,
+}
+
+impl Collector {
+    /// One thrust sample. Returns whether the tick is now complete (lockstep).
+    fn receive(&mut self, sample: &Sample) -> bool {
+        let key = sample.key_expr().as_str();
+        let bytes = sample.payload().to_bytes();
+        let env = match self.inbox.receive::<ThrustCommand>(key, &bytes, self.t_s) {
+            Ok(env) => env,
+            Err(e) => {
+                self.refused += 1;
+                tracing::warn!("tank: refused a thrust command: {e}");
+                return false;
+            }
+        };
+        let Some(&i) = self.index.get(key) else {
+            self.refused += 1;
+            return false;
+        };
+        let report = match sample
+            .attachment()
+            .map(|a| ControlReport::decode(&a.to_bytes()))
+        {
+            None => None,
+            Some(Ok(r)) => Some(r),
+            Some(Err(e)) => {
+                self.refused += 1;
+                tracing::warn!("tank: {key}: {e}");
+                return false;
+            }
+        };
+        let r = Received {
+            command: env.body,
+            report,
+        };
+        match self.pace {
+            Pace::Lockstep => {
+                if !self.open || r.command.tick != self.tick || self.got[i].is_some() {
+                    self.late += 1;
+                    return false;
+                }
+                self.latency_us
+                    .push(self.sent.elapsed().as_micros().min(u32::MAX as u128) as u32);
+                self.got[i] = Some(r);
+                self.pending -= 1;
+                self.pending == 0
+            }
+            // The newest command of the period, whatever tick it answers.
+            Pace::RealTime => {
+                self.got[i] = Some(r);
+                false
+            }
+        }
+    }
+}
+
+/// A lock that a panicking holder did not leave unusable (the data are counters and slots,
+/// valid after any partial update).
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
 /// The tank's end of the link. See the module docs.
 pub struct TankServer {
     session: Session,
     fleet: FleetId,
     vehicles: Vec<VehicleId>,
-    index: HashMap<String, usize>,
     sensors: Vec<Outbox<SensorSample>>,
     clock: Outbox<Clock>,
-    thrust: Subscriber<FifoChannelHandler<Sample>>,
-    inbox: Inbox,
+    collector: Arc<(Mutex<Collector>, Notify)>,
+    _thrust: Subscriber<()>,
     options: TankOptions,
 }
 
@@ -151,29 +238,55 @@ impl TankServer {
         vehicles: &[VehicleId],
         options: TankOptions,
     ) -> Result<Self, LinkError> {
+        let index = vehicles
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (Key::tank(fleet, v, TankTopic::Thrust).to_string(), i))
+            .collect();
+        let collector = Arc::new((
+            Mutex::new(Collector {
+                inbox: Inbox::new(fleet.clone()).with_roster(vehicles.iter().cloned()),
+                index,
+                pace: options.pace,
+                tick: 0,
+                t_s: 0.0,
+                open: false,
+                sent: Instant::now(),
+                got: vec![None; vehicles.len()],
+                pending: vehicles.len(),
+                refused: 0,
+                late: 0,
+                latency_us: Vec::new(),
+            }),
+            Notify::new(),
+        ));
         let pattern = keys::every_tank_vehicle(fleet, TankTopic::Thrust);
+        let c = collector.clone();
         let thrust = session
             .declare_subscriber(pattern.clone())
+            .callback(move |sample| {
+                let (collector, complete) = &*c;
+                if lock(collector).receive(&sample) {
+                    complete.notify_one();
+                }
+            })
             .await
             .map_err(|e| LinkError::zenoh(format!("subscribing to `{pattern}`"), e))?;
         let mut sensors = Vec::new();
-        let mut index = HashMap::new();
-        for (i, v) in vehicles.iter().enumerate() {
+        for v in vehicles {
             let key = Key::tank(fleet, v, TankTopic::Sensors);
-            sensors.push(Outbox::declare(session, &key, NodeId::tank(), Qos::Control).await?);
-            index.insert(Key::tank(fleet, v, TankTopic::Thrust).to_string(), i);
+            sensors.push(Outbox::declare(session, &key, NodeId::tank(), Qos::Lockstep).await?);
         }
         let clock =
-            Outbox::declare(session, &Key::clock(fleet), NodeId::tank(), Qos::Control).await?;
+            Outbox::declare(session, &Key::clock(fleet), NodeId::tank(), Qos::Lockstep).await?;
         Ok(Self {
             session: session.clone(),
             fleet: fleet.clone(),
             vehicles: vehicles.to_vec(),
-            index,
             sensors,
             clock,
-            thrust,
-            inbox: Inbox::new(fleet.clone()).with_roster(vehicles.iter().cloned()),
+            collector,
+            _thrust: thrust,
             options,
         })
     }
@@ -201,6 +314,14 @@ impl TankServer {
         Ok(())
     }
 
+    /// The commands collected so far; the slots start empty again.
+    fn take(&self) -> Vec<Option<Received>> {
+        let mut c = lock(&self.collector.0);
+        c.open = false;
+        let n = c.got.len();
+        std::mem::replace(&mut c.got, vec![None; n])
+    }
+
     /// Runs `world` to its end; `progress(tick)` after every tick.
     pub async fn run<W: World>(
         &mut self,
@@ -211,6 +332,7 @@ impl TankServer {
         let mut stats = TankStats::default();
         let start = Instant::now();
         let period = Duration::from_secs_f64(world.period_s());
+        let complete = &self.collector.1;
         while !world.is_done() {
             let (k, t) = (world.tick(), world.time_s());
             self.clock
@@ -232,75 +354,40 @@ impl TankServer {
                 )));
             }
             let sent = Instant::now();
+            {
+                let mut c = lock(&self.collector.0);
+                c.tick = k;
+                c.t_s = t;
+                c.sent = sent;
+                if self.options.pace == Pace::Lockstep {
+                    // No command of tick k can be in before its sample is out.
+                    c.open = true;
+                    c.pending = n;
+                }
+            }
             for (out, s) in self.sensors.iter_mut().zip(&samples) {
                 out.put(t, s).await?;
             }
-            let deadline = match self.options.pace {
-                Pace::Lockstep => sent + self.options.deadline,
-                Pace::RealTime => start + period.mul_f64((stats.ticks + 1) as f64),
-            };
-            let mut got: Vec<Option<Received>> = vec![None; n];
-            let mut pending = n;
-            while pending > 0 || self.options.pace == Pace::RealTime {
-                let sample = match tokio::time::timeout_at(
-                    deadline.into(),
-                    self.thrust.recv_async(),
-                )
-                .await
-                {
-                    Err(_) => break,
-                    Ok(Err(_)) => return Err(LinkError::Closed("thrust subscriber".into())),
-                    Ok(Ok(s)) => s,
-                };
-                let (key, bytes) = key_and_payload(&sample);
-                let env = match self.inbox.receive::<ThrustCommand>(&key, &bytes, t) {
-                    Ok(env) => env,
-                    Err(e) => {
-                        stats.refused += 1;
-                        tracing::warn!("tank: refused a thrust command: {e}");
-                        continue;
-                    }
-                };
-                let Some(&i) = self.index.get(&key) else {
-                    stats.refused += 1;
-                    continue;
-                };
-                let report = match sample
-                    .attachment()
-                    .map(|a| ControlReport::decode(&a.to_bytes()))
-                {
-                    None => None,
-                    Some(Ok(r)) => Some(r),
-                    Some(Err(e)) => {
-                        stats.refused += 1;
-                        tracing::warn!("tank: {key}: {e}");
-                        continue;
-                    }
-                };
-                let r = Received {
-                    command: env.body,
-                    report,
-                };
-                match self.options.pace {
-                    Pace::Lockstep => {
-                        if r.command.tick != k || got[i].is_some() {
-                            stats.late_commands += 1;
-                            continue;
+            let got = match self.options.pace {
+                Pace::Lockstep => {
+                    let deadline = tokio::time::Instant::from_std(sent + self.options.deadline);
+                    // A stale wake-up (a permit of an earlier tick) only means one more look.
+                    while lock(&self.collector.0).pending > 0 {
+                        if tokio::time::timeout_at(deadline, complete.notified())
+                            .await
+                            .is_err()
+                        {
+                            break;
                         }
-                        stats
-                            .latency_us
-                            .push(sent.elapsed().as_micros().min(u32::MAX as u128) as u32);
-                        got[i] = Some(r);
-                        pending -= 1;
                     }
-                    Pace::RealTime => {
-                        if got[i].is_none() {
-                            pending = pending.saturating_sub(1);
-                        }
-                        got[i] = Some(r);
-                    }
+                    self.take()
                 }
-            }
+                Pace::RealTime => {
+                    let deadline = start + period.mul_f64((stats.ticks + 1) as f64);
+                    tokio::time::sleep_until(deadline.into()).await;
+                    self.take()
+                }
+            };
             // A vehicle without a command this tick gets `None`: the world holds its last one
             // until its actuators' command watchdog zeroes it (no command, no thrust).
             stats.missed_deadlines += got.iter().filter(|g| g.is_none()).count() as u64;
@@ -309,16 +396,104 @@ impl TankServer {
             progress(world.tick());
         }
         stats.wall_s = start.elapsed().as_secs_f64();
+        let mut c = lock(&self.collector.0);
+        stats.refused = std::mem::take(&mut c.refused);
+        stats.late_commands = std::mem::take(&mut c.late);
+        stats.latency_us = std::mem::take(&mut c.latency_us);
         Ok(stats)
+    }
+}
+
+/// The agent's side of the tank link without its sample subscriber: the thrust publisher and
+/// the checks every sample passes. [`TankLink`] pulls samples through it;
+/// [`crate::AgentNode::declare_on_tank`] calls it from the samples' callback.
+pub(crate) struct TankPort {
+    sensors_key: String,
+    thrust: Outbox<ThrustCommand>,
+    inbox: Inbox,
+    clock: ClockGuard,
+}
+
+impl TankPort {
+    pub(crate) async fn declare(
+        session: &Session,
+        fleet: &FleetId,
+        vehicle: &VehicleId,
+    ) -> Result<Self, LinkError> {
+        let thrust = Outbox::declare(
+            session,
+            &Key::tank(fleet, vehicle, TankTopic::Thrust),
+            NodeId::from(vehicle),
+            Qos::Lockstep,
+        )
+        .await?;
+        Ok(Self {
+            sensors_key: Key::tank(fleet, vehicle, TankTopic::Sensors).to_string(),
+            thrust,
+            inbox: Inbox::new(fleet.clone()).with_roster([vehicle.clone()]),
+            clock: ClockGuard::new(),
+        })
+    }
+
+    pub(crate) fn sensors_key(&self) -> &str {
+        &self.sensors_key
+    }
+
+    pub(crate) fn thrust_key(&self) -> &str {
+        self.thrust.key()
+    }
+
+    /// A received sample, checked: sender `tank`, increasing sequence numbers, and the
+    /// samples are the lockstep clock: forward only, by plausible steps. A new tank run is a
+    /// new session of the tank's (`boot`): its samples count from 1 on their own.
+    pub(crate) fn check(&mut self, sample: &Sample) -> Result<SensorSample, String> {
+        let env = self
+            .inbox
+            .receive::<SensorSample>(
+                sample.key_expr().as_str(),
+                &sample.payload().to_bytes(),
+                0.0,
+            )
+            .map_err(|e| e.to_string())?;
+        self.clock
+            .accept(env.header.boot, env.body.tick, env.body.t_s)?;
+        Ok(env.body)
+    }
+
+    /// Sends a command (stamped with its sample's time) with its control report, now.
+    pub(crate) fn send_command(
+        &mut self,
+        command: &ThrustCommand,
+        report: Option<&ControlReport>,
+    ) -> Result<(), LinkError> {
+        self.thrust
+            .send(command.t_s, command, report.map(ControlReport::encode))?;
+        Ok(())
+    }
+
+    /// A control step's command and report, now.
+    pub(crate) fn send(&mut self, step: &shoal_agent::Step) -> Result<(), LinkError> {
+        self.send_command(&step.command, Some(&step.output.report()))
+    }
+
+    pub(crate) fn is_matched(&self) -> Result<bool, LinkError> {
+        self.thrust.is_matched_now()
+    }
+
+    pub(crate) async fn matching_listener(
+        &self,
+    ) -> Result<
+        zenoh::matching::MatchingListener<FifoChannelHandler<zenoh::matching::MatchingStatus>>,
+        LinkError,
+    > {
+        self.thrust.matching_listener().await
     }
 }
 
 /// The agent's end of the link: its vehicle's samples in, commands out.
 pub struct TankLink {
     sensors: Subscriber<FifoChannelHandler<Sample>>,
-    thrust: Outbox<ThrustCommand>,
-    inbox: Inbox,
-    clock: ClockGuard,
+    port: TankPort,
     matched: bool,
     match_timeout: Duration,
     /// Samples refused so far.
@@ -334,23 +509,15 @@ impl TankLink {
         vehicle: &VehicleId,
         match_timeout: Duration,
     ) -> Result<Self, LinkError> {
-        let key = Key::tank(fleet, vehicle, TankTopic::Sensors).to_string();
+        let port = TankPort::declare(session, fleet, vehicle).await?;
+        let key = port.sensors_key().to_owned();
         let sensors = session
             .declare_subscriber(key.clone())
             .await
             .map_err(|e| LinkError::zenoh(format!("subscribing to `{key}`"), e))?;
-        let thrust = Outbox::declare(
-            session,
-            &Key::tank(fleet, vehicle, TankTopic::Thrust),
-            NodeId::from(vehicle),
-            Qos::Control,
-        )
-        .await?;
         Ok(Self {
             sensors,
-            thrust,
-            inbox: Inbox::new(fleet.clone()).with_roster([vehicle.clone()]),
-            clock: ClockGuard::new(),
+            port,
             matched: false,
             match_timeout,
             refused: 0,
@@ -358,25 +525,13 @@ impl TankLink {
     }
 
     /// The next valid sample; `None` when the subscriber closed. Refused payloads are logged
-    /// and skipped. A new tank run is a new session of the tank's (`boot`): its samples count
-    /// from 1 on their own.
+    /// and skipped.
     pub async fn next_sample(&mut self) -> Result<Option<SensorSample>, LinkError> {
         loop {
             let Ok(sample) = self.sensors.recv_async().await else {
                 return Ok(None);
             };
-            let (key, bytes) = key_and_payload(&sample);
-            let checked = self
-                .inbox
-                .receive::<SensorSample>(&key, &bytes, 0.0)
-                .map_err(|e| e.to_string())
-                .and_then(|env| {
-                    // The samples are the lockstep clock: forward only, by plausible steps.
-                    let (tick, t_s) = (env.body.tick, env.body.t_s);
-                    self.clock.accept(env.header.boot, tick, t_s)?;
-                    Ok(env.body)
-                });
-            match checked {
+            match self.port.check(&sample) {
                 Ok(s) => return Ok(Some(s)),
                 Err(e) => {
                     self.refused += 1;
@@ -393,13 +548,10 @@ impl TankLink {
         report: Option<&ControlReport>,
     ) -> Result<(), LinkError> {
         if !self.matched {
-            self.thrust.wait_matched(self.match_timeout).await?;
+            self.port.thrust.wait_matched(self.match_timeout).await?;
             self.matched = true;
         }
-        self.thrust
-            .put_with(command.t_s, command, report.map(ControlReport::encode))
-            .await?;
-        Ok(())
+        self.port.send_command(command, report)
     }
 }
 

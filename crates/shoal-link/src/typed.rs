@@ -6,11 +6,13 @@ use std::marker::PhantomData;
 use std::time::Duration;
 
 use shoal_msgs::{Header, Key, Message, NodeId, Sequencer, encode_into};
-use zenoh::Session;
 use zenoh::bytes::{Encoding, ZBytes};
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::matching::{MatchingListener, MatchingStatus};
 use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::{Sample, SampleKind};
+use zenoh::{Session, Wait};
 
 use crate::error::LinkError;
 
@@ -22,6 +24,11 @@ pub enum Qos {
     Control,
     /// State and telemetry: dropped under congestion rather than delaying control traffic.
     Status,
+    /// The lockstep link (sensor samples, thrust commands, the clock): as [`Qos::Control`],
+    /// but batched. A tick's samples leave the tank together and its commands come back
+    /// together: on a link that carries several of them, Zenoh sends them in one batch (when
+    /// the link is idle a message is sent at once, batched or not).
+    Lockstep,
 }
 
 /// A publisher of one message kind on one key, with its own sequence numbers.
@@ -55,6 +62,10 @@ impl<M: Message> Outbox<M> {
             Qos::Status => builder
                 .congestion_control(CongestionControl::Drop)
                 .priority(Priority::Data),
+            Qos::Lockstep => builder
+                .congestion_control(CongestionControl::Block)
+                .priority(Priority::RealTime)
+                .express(false),
         };
         let publisher = builder
             .await
@@ -74,7 +85,7 @@ impl<M: Message> Outbox<M> {
 
     /// Encodes `body` stamped `t_s` with the next sequence number and puts it.
     pub async fn put(&mut self, t_s: f64, body: &M) -> Result<Header, LinkError> {
-        self.put_with(t_s, body, None).await
+        self.send(t_s, body, None)
     }
 
     /// As [`Outbox::put`], with a Zenoh attachment (e.g. a [`shoal_msgs::ControlReport`]).
@@ -84,16 +95,28 @@ impl<M: Message> Outbox<M> {
         body: &M,
         attachment: Option<Vec<u8>>,
     ) -> Result<Header, LinkError> {
+        self.send(t_s, body, attachment)
+    }
+
+    /// As [`Outbox::put_with`], from synchronous code (a Zenoh callback): a Zenoh put does
+    /// not wait for anything but room in the link's queue (`CongestionControl::Block`), and
+    /// its future is that same call.
+    pub fn send(
+        &mut self,
+        t_s: f64,
+        body: &M,
+        attachment: Option<Vec<u8>>,
+    ) -> Result<Header, LinkError> {
         let header = self.seq.next(t_s);
         self.buf.clear();
         encode_into(&mut self.buf, &header, body)?;
-        let payload = ZBytes::from(self.buf.clone());
+        let payload = ZBytes::from(self.buf.as_slice());
         // The publisher's encoding, `application/json`. The attachment has no encoding in
         // Zenoh; a control report is JSON too (docs/protocol.md §10.4).
         let put = self.publisher.put(payload);
         let result = match attachment {
-            Some(a) => put.attachment(a).await,
-            None => put.await,
+            Some(a) => put.attachment(a).wait(),
+            None => put.wait(),
         };
         result.map_err(|e| LinkError::zenoh(format!("putting on `{}`", self.key), e))?;
         Ok(header)
@@ -101,21 +124,32 @@ impl<M: Message> Outbox<M> {
 
     /// Whether a subscriber matches now.
     pub async fn is_matched(&self) -> Result<bool, LinkError> {
+        self.is_matched_now()
+    }
+
+    /// As [`Outbox::is_matched`], from synchronous code.
+    pub fn is_matched_now(&self) -> Result<bool, LinkError> {
         self.publisher
             .matching_status()
-            .await
+            .wait()
             .map(|s| s.matching())
             .map_err(|e| LinkError::zenoh(format!("matching status of `{}`", self.key), e))
     }
 
-    /// Waits until a subscriber matches (a `put` right after declaring can otherwise be lost).
-    pub async fn wait_matched(&self, timeout: Duration) -> Result<(), LinkError> {
-        let listener = self
-            .publisher
+    /// A listener of this publisher's matching status.
+    pub async fn matching_listener(
+        &self,
+    ) -> Result<MatchingListener<FifoChannelHandler<MatchingStatus>>, LinkError> {
+        self.publisher
             .matching_listener()
             .await
-            .map_err(|e| LinkError::zenoh(format!("matching listener of `{}`", self.key), e))?;
-        if self.is_matched().await? {
+            .map_err(|e| LinkError::zenoh(format!("matching listener of `{}`", self.key), e))
+    }
+
+    /// Waits until a subscriber matches (a `put` right after declaring can otherwise be lost).
+    pub async fn wait_matched(&self, timeout: Duration) -> Result<(), LinkError> {
+        let listener = self.matching_listener().await?;
+        if self.is_matched_now()? {
             return Ok(());
         }
         let wait = async {

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use shoal_agent::Timing;
 use shoal_link::session::{self, CLOSE_TIMEOUT, OPEN_TIMEOUT};
-use shoal_link::{AgentNode, NodeConfig, NodeReport, TankLink, TankOptions, TankServer, TankStats};
+use shoal_link::{AgentNode, NodeConfig, NodeReport, TankOptions, TankServer, TankStats};
 use shoal_msgs::{Ack, FleetId, Freshness, Key, NodeId, Sequencer, VehicleTopic, decode, encode};
 use shoal_scenario::runner::Run;
 use shoal_scenario::{Lane, Scenario};
@@ -138,7 +138,6 @@ pub async fn run_in_process(
         let s = session::open(session::loopback_client(port)?, OPEN_TIMEOUT).await?;
         let setup = scenario.agent_setup(lane)?;
         let agent = setup.agent(0.0)?;
-        let hal = TankLink::declare(&s, &fleet, &lane.id, Duration::from_secs(30)).await?;
         let config = NodeConfig {
             fleet: fleet.clone(),
             vehicle: lane.id.clone(),
@@ -148,7 +147,7 @@ pub async fn run_in_process(
             telemetry_period_s: 1.0,
             freshness: Freshness::default(),
         };
-        let node = AgentNode::declare(&s, config, agent, hal).await?;
+        let node = AgentNode::declare_on_tank(&s, config, agent, Duration::from_secs(30)).await?;
         let mut stop = stop_rx.clone();
         nodes.push(tokio::spawn(node.run(async move {
             let _ = stop.wait_for(|s| *s).await;

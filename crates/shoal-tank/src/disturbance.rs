@@ -199,7 +199,11 @@ impl Disturbance {
 /// The environment at `t_s` from a list of disturbances (buoyancy fraction left at 1).
 pub fn environment_at(disturbances: &[Disturbance], t_s: f64, dead: &mut [bool]) -> Environment {
     let mut env = Environment::default();
-    dead.iter_mut().for_each(|d| *d = false);
+    // Clearing only what is set: a handful of flags, usually all clear (a `fill` is a
+    // `memset` call every substep).
+    if dead.contains(&true) {
+        dead.fill(false);
+    }
     for d in disturbances {
         d.apply(t_s, &mut env, dead);
     }

@@ -172,8 +172,10 @@ fn watchdog(slot: &mut Slot, timeout_s: f64, t_s: f64) {
     slot.watchdog_since_s = Some(t_s);
 }
 
-/// One substep's plan for one vehicle, computed before anything is committed.
-#[derive(Debug, Clone, Copy)]
+/// One substep's plan for one vehicle, computed before anything is committed. The tank keeps
+/// one per vehicle and [`plan`] fills it in place (a `Plan` is ~400 bytes: moving it through a
+/// return value and a `Vec::push` every substep was a measurable part of free motion).
+#[derive(Debug, Clone, Copy, Default)]
 struct Plan {
     tau: Vector6<f64>,
     env: Environment,
@@ -677,16 +679,13 @@ impl Tank {
     fn substep(&mut self) -> Result<(), TankError> {
         let t = self.time_s();
         let mut plans = std::mem::take(&mut self.plans);
-        plans.clear();
+        plans.resize_with(self.slots.len(), Plan::default);
         let mut result = Ok(());
-        for slot in &mut self.slots {
+        for (slot, p) in self.slots.iter_mut().zip(plans.iter_mut()) {
             watchdog(slot, self.config.command_timeout_s, t);
-            match plan(slot, &self.config, t) {
-                Ok(p) => plans.push(p),
-                Err(e) => {
-                    result = Err(e);
-                    break;
-                }
+            if let Err(e) = plan(slot, &self.config, t, p) {
+                result = Err(e);
+                break;
             }
         }
         if result.is_ok() {
@@ -933,17 +932,17 @@ impl Tank {
     }
 }
 
-/// One vehicle's substep before anything is committed: disturbances and buoyancy fraction at
-/// `t_s`, the actuator wrench (thrusters lagged into `next`, which the caller commits), and the
-/// RK4 target or the Fossen acceleration.
-fn plan(slot: &mut Slot, config: &TankConfig, t_s: f64) -> Result<Plan, TankError> {
+/// One vehicle's substep before anything is committed, into `plan`: disturbances and buoyancy
+/// fraction at `t_s`, the actuator wrench (thrusters lagged into `next`, which the caller
+/// commits), and the RK4 target or the Fossen acceleration.
+fn plan(slot: &mut Slot, config: &TankConfig, t_s: f64, plan: &mut Plan) -> Result<(), TankError> {
     let h = config.substep_s;
     let s = slot.state;
-    let mut env = environment_at(&slot.disturbances, t_s, &mut slot.dead);
+    plan.env = environment_at(&slot.disturbances, t_s, &mut slot.dead);
     let row = hull::down_row(&s.eta);
-    let vertical_extent = hull::vertical_half_extent(&row, &slot.half);
-    env.buoyancy_fraction = hull::submerged_fraction(s.eta[2], vertical_extent);
-    let tau = match &mut slot.actuator {
+    plan.vertical_extent = hull::vertical_half_extent(&row, &slot.half);
+    plan.env.buoyancy_fraction = hull::submerged_fraction(s.eta[2], plan.vertical_extent);
+    plan.tau = match &mut slot.actuator {
         ActuatorState::Thrusters {
             set,
             columns,
@@ -966,31 +965,26 @@ fn plan(slot: &mut Slot, config: &TankConfig, t_s: f64) -> Result<Plan, TankErro
             }
             tau
         }
-        ActuatorState::Wrench { commanded } => *commanded * env.buoyancy_fraction,
+        ActuatorState::Wrench { commanded } => *commanded * plan.env.buoyancy_fraction,
     };
     let gimbal = |source| TankError::GimbalLock {
         id: slot.id.clone(),
         t_s,
         source,
     };
-    let mut plan = Plan {
-        tau,
-        env,
-        vertical_extent,
-        target: s,
-        accel: Vector6::zeros(),
-        v_set: Vector3::zeros(),
-        w_set: Vector3::zeros(),
-    };
+    plan.target = s;
+    plan.accel = Vector6::zeros();
+    plan.v_set = Vector3::zeros();
+    plan.w_set = Vector3::zeros();
     let finite = match config.coupling {
         Coupling::Rk4 => {
-            plan.target = rk4_step(&slot.vehicle, &s, &tau, &env, h).map_err(gimbal)?;
+            plan.target = rk4_step(&slot.vehicle, &s, &plan.tau, &plan.env, h).map_err(gimbal)?;
             plan.target.is_finite()
         }
         Coupling::RapierForces => {
             plan.accel = slot
                 .vehicle
-                .acceleration(&s.eta, &s.nu, &tau, &env)
+                .acceleration(&s.eta, &s.nu, &plan.tau, &plan.env)
                 .map_err(gimbal)?;
             plan.accel.iter().all(|x| x.is_finite())
         }
@@ -1001,5 +995,5 @@ fn plan(slot: &mut Slot, config: &TankConfig, t_s: f64) -> Result<Plan, TankErro
             t_s,
         });
     }
-    Ok(plan)
+    Ok(())
 }

@@ -1,0 +1,153 @@
+//! Raw Zenoh round trips on loopback, no shoal messages: the floor under a lockstep tick.
+//!
+//! The sessions are those of `shoal run --transport zenoh`: a router on 127.0.0.1 (the tank's
+//! role) and `n` clients of it (the agents'), each with its own session. The router puts a
+//! payload the size of a sensor sample on `bench/<i>/ping` for every client; each client's
+//! subscriber callback puts it back on `bench/<i>/pong`; an iteration ends when the router's
+//! callback has counted all `n` answers. Publishers use the lockstep link's QoS
+//! (`shoal_link::Qos::Lockstep`: block on congestion, real-time priority, batched) and
+//! callbacks, as `TankServer` and `AgentNode::declare_on_tank` do. n = 1 is one round trip;
+//! n = 16 and 32 are what a lockstep tick of that many vehicles costs without JSON, control
+//! or physics. docs/performance.md ("Lockstep over Zenoh") reports them beside the ticks/s.
+//!
+//! cargo bench -p shoal-link --bench roundtrip
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use shoal_link::session;
+use tokio::sync::Notify;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::{Session, Wait};
+
+/// A payload of the size of a sensor sample (docs/protocol.md §10.3: 286 bytes).
+const PAYLOAD: [u8; 286] = [b'x'; 286];
+
+/// How long one exchange may take before the bench gives up (a lost message).
+const EXCHANGE_TIMEOUT: Duration = Duration::from_secs(10);
+
+struct Fleet {
+    router: Session,
+    clients: Vec<Session>,
+    pings: Vec<Publisher<'static>>,
+    answers: Arc<(AtomicUsize, Notify)>,
+    _pongs: Subscriber<()>,
+    _echoes: Vec<Subscriber<()>>,
+}
+
+async fn publisher(s: &Session, key: String) -> Publisher<'static> {
+    s.declare_publisher(key)
+        .congestion_control(CongestionControl::Block)
+        .priority(Priority::RealTime)
+        .express(false)
+        .await
+        .expect("declare a publisher")
+}
+
+async fn fleet(n: usize) -> Fleet {
+    let (router, port) = session::open_loopback_router()
+        .await
+        .expect("open a router");
+    let answers = Arc::new((AtomicUsize::new(0), Notify::new()));
+    let a = answers.clone();
+    let pongs = router
+        .declare_subscriber("bench/*/pong")
+        .callback(move |_| {
+            if a.0.fetch_add(1, Ordering::AcqRel) + 1 == n {
+                a.1.notify_one();
+            }
+        })
+        .await
+        .expect("subscribe to the answers");
+    let (mut clients, mut pings, mut echoes) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..n {
+        let config = session::loopback_client(port).expect("a client config");
+        let c = session::open(config, session::OPEN_TIMEOUT)
+            .await
+            .expect("open a client");
+        let back = publisher(&c, format!("bench/{i}/pong")).await;
+        let echo = c
+            .declare_subscriber(format!("bench/{i}/ping"))
+            .callback(move |s| {
+                back.put(s.payload().clone()).wait().expect("answer");
+            })
+            .await
+            .expect("subscribe to the pings");
+        pings.push(publisher(&router, format!("bench/{i}/ping")).await);
+        clients.push(c);
+        echoes.push(echo);
+    }
+    for p in &pings {
+        let listener = p.matching_listener().await.expect("a matching listener");
+        if !p
+            .matching_status()
+            .await
+            .expect("matching status")
+            .matching()
+        {
+            while !listener.recv_async().await.expect("matching").matching() {}
+        }
+    }
+    let f = Fleet {
+        router,
+        clients,
+        pings,
+        answers,
+        _pongs: pongs,
+        _echoes: echoes,
+    };
+    // The answers' routes: a few warm-up exchanges (each bounded).
+    for _ in 0..10 {
+        tokio::time::timeout(EXCHANGE_TIMEOUT, f.exchange())
+            .await
+            .expect("a warm-up exchange in time");
+    }
+    f
+}
+
+impl Fleet {
+    async fn exchange(&self) {
+        let (count, all_in) = &*self.answers;
+        count.store(0, Ordering::Release);
+        for p in &self.pings {
+            p.put(&PAYLOAD[..]).await.expect("ping");
+        }
+        while count.load(Ordering::Acquire) < self.pings.len() {
+            all_in.notified().await;
+        }
+    }
+}
+
+fn roundtrip(c: &mut Criterion) {
+    // The runtime of `shoal run`: two workers, the tank's loop on the thread that blocks on it.
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("a runtime");
+    let mut g = c.benchmark_group("zenoh_round_trip");
+    for n in [1, 16, 32] {
+        let mut f = rt.block_on(fleet(n));
+        g.bench_function(format!("{n}_clients"), |b| {
+            b.iter(|| {
+                rt.block_on(async {
+                    tokio::time::timeout(EXCHANGE_TIMEOUT, f.exchange())
+                        .await
+                        .expect("an exchange in time")
+                })
+            })
+        });
+        rt.block_on(async {
+            for s in f.clients.drain(..).chain([f.router.clone()]) {
+                session::close(s, session::CLOSE_TIMEOUT).await;
+            }
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, roundtrip);
+criterion_main!(benches);

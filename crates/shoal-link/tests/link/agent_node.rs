@@ -1,5 +1,6 @@
 //! The agent's Zenoh shell on loopback, with an in-memory hardware: real-time loop on its own
-//! timer, path assignment by query (ack and nack), failsafe transitions published, liveliness.
+//! timer, path assignment by query (ack and nack), failsafe transitions published, liveliness;
+//! and on the tank link in lockstep, samples handled on arrival.
 
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -8,11 +9,11 @@ use shoal_agent::{Agent, ControlStack, FailsafeConfig, MissionConfig, Response, 
 use shoal_control::{Autopilot, AutopilotConfig, ControllerKind};
 use shoal_dynamics::{ThrusterSet, Vehicle, VehicleParams};
 use shoal_link::session::{self, CLOSE_TIMEOUT, OPEN_TIMEOUT};
-use shoal_link::{AgentNode, NodeConfig};
+use shoal_link::{AgentNode, NodeConfig, Outbox, Qos, Stop};
 use shoal_msgs::{
     Ack, FailsafeCause, FailsafeMode, FailsafeTransition, FleetId, Freshness, Key, MissionId,
-    NackReason, NodeId, PathAssignment, PathAxes, Reference, SensorSample, Sequencer, VehicleId,
-    VehicleTopic, decode, encode,
+    NackReason, NodeId, PathAssignment, PathAxes, Reference, SensorSample, Sequencer, TankTopic,
+    ThrustCommand, VehicleId, VehicleTopic, decode, encode,
 };
 use tokio::sync::mpsc;
 
@@ -205,6 +206,96 @@ async fn real_time_agent_over_zenoh() {
             .any(|t| t.cause == FailsafeCause::SensorTimeout)
     );
     for s in [vs, shore, router] {
+        session::close(s, CLOSE_TIMEOUT).await;
+    }
+}
+
+/// An agent on the tank link in lockstep ([`AgentNode::declare_on_tank`]): samples that come
+/// before the tank's thrust subscriber exists are held, and answered in order, one command per
+/// tick, once it appears; a sample from another sender is refused and not answered.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_agent_on_the_tank_link_answers_held_samples_in_order_once_the_tank_listens() {
+    let fleet = FleetId::new("ls").unwrap();
+    let id = VehicleId::new("auv1").unwrap();
+    let (tank, port) = session::open_loopback_router().await.unwrap();
+    let vs = session::open(session::loopback_client(port).unwrap(), OPEN_TIMEOUT)
+        .await
+        .unwrap();
+    let vehicle = Vehicle::new(VehicleParams::builtin("lirmia3").unwrap());
+    let cfg = AutopilotConfig::paper_depth_yaw(ControllerKind::Gsta);
+    let period_s = cfg.period_s;
+    let stack = ControlStack::new(
+        Autopilot::new(cfg, &vehicle).unwrap(),
+        Some(ThrusterSet::from_params(&vehicle.params.thrusters)),
+    );
+    let agent = Agent::new(
+        stack,
+        FailsafeConfig::default(),
+        MissionConfig::default(),
+        0.0,
+    )
+    .unwrap();
+    let config = NodeConfig {
+        fleet: fleet.clone(),
+        vehicle: id.clone(),
+        timing: Timing::Lockstep,
+        period_s,
+        state_period_s: 0.0,
+        telemetry_period_s: 1.0,
+        freshness: Freshness::default(),
+    };
+    let node = AgentNode::declare_on_tank(&vs, config, agent, Duration::from_secs(10))
+        .await
+        .unwrap();
+    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let task = tokio::spawn(node.run(async move {
+        let _ = stop_rx.await;
+    }));
+
+    // The tank's samples of ticks 0..3, and a forged one in between, before anyone listens
+    // to the thrust key.
+    let key = Key::tank(&fleet, &id, TankTopic::Sensors);
+    let mut sensors = Outbox::declare(&tank, &key, NodeId::tank(), Qos::Lockstep)
+        .await
+        .unwrap();
+    sensors.wait_matched(Duration::from_secs(10)).await.unwrap();
+    let mut forged = Outbox::declare(&tank, &key, NodeId::from(&id), Qos::Lockstep)
+        .await
+        .unwrap();
+    for tick in 0..3u64 {
+        let t_s = tick as f64 * period_s;
+        let mut s = sample(t_s);
+        s.tick = tick;
+        sensors.put(t_s, &s).await.unwrap();
+        if tick == 1 {
+            forged.put(t_s, &s).await.unwrap();
+        }
+    }
+    let thrust_key = Key::tank(&fleet, &id, TankTopic::Thrust).to_string();
+    let thrust = tank.declare_subscriber(thrust_key).await.unwrap();
+    let mut ticks = Vec::new();
+    while ticks.len() < 3 {
+        let s = tokio::time::timeout(Duration::from_secs(10), thrust.recv_async())
+            .await
+            .expect("a command within 10 s")
+            .unwrap();
+        let cmd: ThrustCommand = decode(&s.payload().to_bytes()).unwrap().body;
+        assert!(
+            s.attachment().is_some(),
+            "a control report with the command"
+        );
+        ticks.push(cmd.tick);
+    }
+    assert_eq!(ticks, [0, 1, 2]);
+    let _ = stop_tx.send(());
+    let (report, stop) = task.await.unwrap().unwrap();
+    assert_eq!(stop, Stop::Shutdown);
+    assert_eq!((report.samples, report.commands, report.refused), (3, 3, 1));
+    assert!(
+        thrust.try_recv().unwrap().is_none(),
+        "the forged sample was answered"
+    );
+    for s in [vs, tank] {
         session::close(s, CLOSE_TIMEOUT).await;
     }
 }

@@ -1,7 +1,11 @@
 //! `step` allocates nothing: a counting global allocator watches every law in both modes.
-//! Its own test binary: the allocator counts every thread, so no other test may run beside it.
+//! Its own test binary, and the allocator counts only the thread that asked it to: libtest's
+//! main thread does its bookkeeping for a test (allocating) while that test already runs, and
+//! on a loaded machine that lands inside the measured window (seen in CI: "Gsta Implicit
+//! allocated 4").
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::Vector6;
@@ -15,9 +19,16 @@ struct Counting;
 
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Const-initialised and without a destructor: reading it never allocates.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        if COUNTING.try_with(Cell::get).unwrap_or(false) {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -30,6 +41,11 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn autopilot_steps_do_not_allocate() {
+    COUNTING.with(|c| c.set(true));
+    // The counter works: an allocation on this thread is seen.
+    let before = ALLOCS.load(Ordering::SeqCst);
+    drop(std::hint::black_box(Box::new(1_u64)));
+    assert_eq!(ALLOCS.load(Ordering::SeqCst) - before, 1, "the counting allocator is not counting");
     let lirmia = Vehicle::builtin("lirmia3").unwrap();
     let rov = Vehicle::builtin("bluerov2-heavy").unwrap();
     let depth_yaw = ReferenceSet {

@@ -23,6 +23,19 @@
 //! | velocity | full body velocity ν (DVL + gyro), off by default; for fully actuated 6-DOF runs | 0.01 s | 5 mm/s, 5 mrad/s | — |
 //!
 //! Biases default to 0 so that runs are unbiased unless a scenario asks for it.
+//!
+//! **Outages.** A channel's `outage = { start_s = 20.0, end_s = 30.0 }` (simulated time, the
+//! half-open window `[start_s, end_s)` of the disturbances; `end_s` defaults to forever) makes
+//! it read nothing in that window: a pressure sensor unplugged, a blocked port, a DVL that lost
+//! bottom lock. A channel without one is unchanged. The channel's random stream draws the same
+//! numbers in an outage as outside it, so the readings after it are those of a run without it.
+//!
+//! ```toml
+//! [vehicles.sensors.depth]
+//! period_s = 0.04
+//! noise_std = 0.01
+//! outage = { start_s = 20.0, end_s = 30.0 }
+//! ```
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -53,6 +66,32 @@ pub struct ChannelConfig {
     /// Probability that a due reading is lost.
     #[serde(default)]
     pub dropout_probability: f64,
+    /// A window of simulated time in which the channel reads nothing (none by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub outage: Option<Outage>,
+}
+
+fn forever() -> f64 {
+    f64::INFINITY
+}
+
+/// A sensor outage over `[start_s, end_s)` of simulated time (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Outage {
+    pub start_s: f64,
+    #[serde(default = "forever")]
+    pub end_s: f64,
+}
+
+/// Tolerance on window edges, s, as for the disturbances: substep times k·h carry rounding.
+const EDGE_EPS_S: f64 = 1e-9;
+
+impl Outage {
+    /// Out at time `t_s`.
+    pub fn covers(&self, t_s: f64) -> bool {
+        t_s >= self.start_s - EDGE_EPS_S && t_s < self.end_s - EDGE_EPS_S
+    }
 }
 
 impl ChannelConfig {
@@ -64,6 +103,7 @@ impl ChannelConfig {
             bias: 0.0,
             quantization,
             dropout_probability: 0.0,
+            outage: None,
         }
     }
 
@@ -96,7 +136,17 @@ impl ChannelConfig {
             "dropout_probability",
             self.dropout_probability,
             (0.0..=1.0).contains(&self.dropout_probability),
-        )
+        )?;
+        if let Some(o) = &self.outage {
+            check("outage.start_s", o.start_s, true)?;
+            if o.end_s.is_nan() || o.end_s <= o.start_s {
+                return Err(format!(
+                    "sensors.{name}.outage.end_s: must be after start_s ({}), got {}",
+                    o.start_s, o.end_s
+                ));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -226,6 +276,8 @@ struct ChannelState {
     period_ticks: u64,
     /// First tick at which the next reading is due.
     next_due_tick: u64,
+    /// The physics substep, s (a tick's time, for the outage window).
+    substep_s: f64,
     rng: ChaCha8Rng,
 }
 
@@ -237,11 +289,13 @@ impl ChannelState {
             config,
             period_ticks: ((config.period_s / substep_s).round() as u64).max(1),
             next_due_tick: 0,
+            substep_s,
             rng,
         }
     }
 
-    /// Some reading if due and not dropped; `truth` is filled with noisy values in place.
+    /// Some reading if due, not dropped and not in an outage; `truth` is filled with noisy
+    /// values in place.
     fn read<const N: usize>(&mut self, tick: u64, mut truth: [f64; N]) -> Option<[f64; N]> {
         if !self.config.enabled || tick < self.next_due_tick {
             return None;
@@ -260,7 +314,10 @@ impl ChannelState {
             }
             *x = y;
         }
-        (!dropped).then_some(truth)
+        let out = c
+            .outage
+            .is_some_and(|o| o.covers(tick as f64 * self.substep_s));
+        (!dropped && !out).then_some(truth)
     }
 }
 
@@ -417,6 +474,76 @@ mod tests {
             .count();
         let p = lost as f64 / n as f64;
         assert!((p - 0.2).abs() < 0.015, "{p}");
+    }
+
+    #[test]
+    fn an_outage_reads_nothing_in_its_window_and_leaves_the_rest_unchanged() {
+        let mut cfg = SensorConfig::ideal();
+        cfg.depth = ChannelConfig {
+            period_s: 0.04,
+            noise_std: 0.01,
+            quantization: 0.002,
+            dropout_probability: 0.1,
+            ..ChannelConfig::ideal()
+        };
+        let mut out = cfg;
+        out.depth.outage = Some(Outage {
+            start_s: 1.0,
+            end_s: 2.0,
+        });
+        out.validate().unwrap();
+        let (mut a, mut b) = (
+            SensorSuite::new(&cfg, 0.01, 11),
+            SensorSuite::new(&out, 0.01, 11),
+        );
+        let mut read_in_window = 0;
+        for k in 0..400 {
+            let (ra, rb) = (a.sample(k, 0, 0.0, &truth()), b.sample(k, 0, 0.0, &truth()));
+            if (100..200).contains(&k) {
+                assert_eq!(rb.depth_m, None, "substep {k}");
+                read_in_window += usize::from(ra.depth_m.is_some());
+            } else {
+                // Same readings (and dropouts) as without the outage, before and after it.
+                assert_eq!(ra.depth_m, rb.depth_m, "substep {k}");
+            }
+            // Other channels never notice.
+            assert_eq!(ra.yaw_rad, rb.yaw_rad);
+        }
+        assert!(read_in_window > 0, "the window had due readings");
+        // Open-ended: out from start_s on.
+        let forever: ChannelConfig =
+            toml::from_str("period_s = 0.0\nnoise_std = 0.0\noutage = { start_s = 0.5 }\n")
+                .unwrap();
+        assert_eq!(forever.outage.unwrap().end_s, f64::INFINITY);
+        cfg.depth = forever;
+        let mut s = SensorSuite::new(&cfg, 0.01, 1);
+        assert!(s.sample(49, 0, 0.0, &truth()).depth_m.is_some());
+        assert!((50..500).all(|k| s.sample(k, 0, 0.0, &truth()).depth_m.is_none()));
+    }
+
+    #[test]
+    fn a_bad_outage_is_refused_by_name() {
+        let mut cfg = SensorConfig::default();
+        cfg.depth.outage = Some(Outage {
+            start_s: 3.0,
+            end_s: 2.0,
+        });
+        let e = cfg.validate().unwrap_err();
+        assert!(e.contains("sensors.depth.outage.end_s"), "{e}");
+        cfg.depth.outage = Some(Outage {
+            start_s: f64::NAN,
+            end_s: 2.0,
+        });
+        let e = cfg.validate().unwrap_err();
+        assert!(e.contains("sensors.depth.outage.start_s"), "{e}");
+        let e = toml::from_str::<ChannelConfig>(
+            "period_s = 0.1\nnoise_std = 0.0\noutage = { start_s = 1.0, until_s = 2.0 }\n",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("until_s"), "{e}");
+        // Absent, it is not written back (files and summaries are unchanged).
+        let text = toml::to_string(&SensorConfig::default().depth).unwrap();
+        assert!(!text.contains("outage"), "{text}");
     }
 
     #[test]

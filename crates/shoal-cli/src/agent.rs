@@ -33,6 +33,13 @@ pub struct AgentArgs {
     /// of the router at tcp/127.0.0.1:7447
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
+    /// A `[hardware] kind = "tank"` agent's tank link on a Zenoh session of its own, with this
+    /// configuration: the simulated vehicle's own bus, apart from its shore link (paths,
+    /// commands, heartbeats, state), so that a rehearsal can cut the shore link alone, as a
+    /// real vehicle loses its tether or acoustic link but not its autopilot. Default: the
+    /// tank link shares the --zenoh-config session
+    #[arg(long, value_name = "FILE")]
+    pub tank_zenoh_config: Option<PathBuf>,
     /// The MAVLink address of a `[hardware] kind = "mavlink"` agent, instead of the file's
     /// `url`: udpin:ADDR:PORT (listen; what BlueOS and mavlink-router forward to),
     /// udpout:ADDR:PORT, tcpout:ADDR:PORT or serial:PATH:BAUD
@@ -83,6 +90,17 @@ pub fn run(args: &AgentArgs) -> CommandResult {
         Some(p) => session::load_config(p)?,
         None => session::default_client()?,
     };
+    let tank_zconfig = match (&args.tank_zenoh_config, &file.hardware) {
+        (None, _) => None,
+        (Some(p), HardwareSpec::Tank) => Some(session::load_config(p)?),
+        (Some(_), HardwareSpec::Mavlink(_)) => {
+            return Err(format!(
+                "--tank-zenoh-config: {}: the agent drives MAVLink hardware ([hardware] kind = \"mavlink\"), not the tank",
+                args.config.display()
+            )
+            .into());
+        }
+    };
     let fleet = FleetId::new(file.fleet.clone())?;
     if file.timing == Timing::RealTime
         && let session::LinkSecurity::Unauthenticated { why } = session::link_security(&zconfig)
@@ -119,9 +137,17 @@ pub fn run(args: &AgentArgs) -> CommandResult {
         };
         let result = match &file.hardware {
             HardwareSpec::Tank => {
-                let hal =
-                    TankLink::declare(&session, &fleet, &vehicle, Duration::from_secs(30)).await?;
-                serve(&session, config, setup.agent(now())?, hal).await
+                let tank_session = match tank_zconfig {
+                    Some(c) => Some(session::open(c, OPEN_TIMEOUT).await?),
+                    None => None,
+                };
+                let bus = tank_session.as_ref().unwrap_or(&session);
+                let hal = TankLink::declare(bus, &fleet, &vehicle, Duration::from_secs(30)).await?;
+                let result = serve(&session, config, setup.agent(now())?, hal).await;
+                if let Some(s) = tank_session {
+                    session::close(s, CLOSE_TIMEOUT).await;
+                }
+                result
             }
             HardwareSpec::Mavlink(spec) => {
                 eprintln!(

@@ -45,7 +45,11 @@ fn autopilot_steps_do_not_allocate() {
     // The counter works: an allocation on this thread is seen.
     let before = ALLOCS.load(Ordering::SeqCst);
     drop(std::hint::black_box(Box::new(1_u64)));
-    assert_eq!(ALLOCS.load(Ordering::SeqCst) - before, 1, "the counting allocator is not counting");
+    assert_eq!(
+        ALLOCS.load(Ordering::SeqCst) - before,
+        1,
+        "the counting allocator is not counting"
+    );
     let lirmia = Vehicle::builtin("lirmia3").unwrap();
     let rov = Vehicle::builtin("bluerov2-heavy").unwrap();
     let depth_yaw = ReferenceSet {

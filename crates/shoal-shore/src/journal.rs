@@ -83,6 +83,25 @@ pub struct JournalVehicle {
     /// Aborted by the operator.
     #[serde(default)]
     pub aborted: bool,
+    /// Lost, its remaining lanes given to this spare.
+    #[serde(default)]
+    pub taken_over_by: Option<VehicleId>,
+    /// A spare's path: the lanes it took over, planned again from these inputs on resume.
+    #[serde(default)]
+    pub takeover: Option<JournalTakeover>,
+}
+
+/// What a takeover was planned from ([`crate::Mission::take_over`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JournalTakeover {
+    /// The lost vehicle.
+    pub of: VehicleId,
+    /// τ of its path when it was lost, s.
+    pub tau_s: f64,
+    /// Where the spare was (north, east, down), m, and its heading, rad.
+    pub from_ned_m: Option<[f64; 3]>,
+    pub from_yaw_rad: Option<f64>,
 }
 
 /// A path assignment as the shore sent it.

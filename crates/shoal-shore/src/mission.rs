@@ -39,7 +39,9 @@
 //! `axes` object of a `path_assignment` message, [`shoal_msgs::Reference`]: `kind` =
 //! `constant`, `ramp`, `sine`, `piecewise-linear`, `spline`, in SI units and radians); a
 //! `pattern` ([`crate::plan::Pattern`]: `lawnmower`, `loiter`, `station`, `transit`,
-//! `depth-profile`, `formation`); or a place in a `[[surveys]]` entry. Patterns become
+//! `depth-profile`, `formation`); or a place in a `[[surveys]]` entry; or none, as a spare
+//! (`spare = true`: it waits, and takes over the remaining lanes of a surveying vehicle the
+//! shore loses, [`Mission::take_over`]). Patterns become
 //! ordinary paths ([`crate::plan`]), so the shore sends them unchanged. Every path is then
 //! measured ([`crate::plan::kinematics`]) and checked against its vehicle's limits
 //! ([`crate::limits`]); a mission whose paths ask too much is refused, naming each vehicle,
@@ -64,6 +66,7 @@ use crate::journal::mission_hash;
 use crate::limits::{Limits, LimitsSpec, Refusal};
 use crate::plan::epoch::{StartEpoch, unix_seconds};
 use crate::plan::kinematics::{Kinematics, kinematics};
+use crate::plan::survey::Lanes;
 use crate::plan::{Design, Lawnmower, Pattern, Start, formation, split, transit, under};
 
 /// A mission with every path written out: what a program builds (`shoal run` from a scenario,
@@ -182,6 +185,10 @@ pub struct VehicleEntry {
     /// Its own limits (over the agent file's and the mission's).
     #[serde(default)]
     pub limits: Option<LimitsSpec>,
+    /// A spare: no path of its own; the shore gives it the remaining lanes of a surveying
+    /// vehicle it loses (from where the spare is then).
+    #[serde(default)]
+    pub spare: bool,
 }
 
 impl From<MissionVehicle> for VehicleEntry {
@@ -198,6 +205,7 @@ impl From<MissionVehicle> for VehicleEntry {
             model: None,
             hull_radius_m: None,
             limits: None,
+            spare: false,
         }
     }
 }
@@ -368,6 +376,40 @@ pub struct PlannedVehicle {
     pub limits: Limits,
     /// How the path was made.
     pub origin: Origin,
+    /// Its survey lanes, when its path mows them: what a spare can take over.
+    pub survey: Option<SurveyPart>,
+}
+
+/// A vehicle's lanes of a survey, and when its path ends each (τ, s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurveyPart {
+    pub lawnmower: Lawnmower,
+    pub lanes: Lanes,
+    pub lane_end_s: Vec<f64>,
+}
+
+/// A spare vehicle of a mission: where it waits, its hull and its limits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spare {
+    pub id: VehicleId,
+    side: Side,
+}
+
+impl Spare {
+    /// Where the mission file says it waits.
+    pub fn start(&self) -> Start {
+        self.side.start
+    }
+}
+
+/// A spare's path: the rest of a lost vehicle's lanes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Takeover {
+    pub planned: PlannedVehicle,
+    /// Index (in the lost vehicle's part) of the first lane the spare mows; the lane under
+    /// way when the vehicle was lost is mown again from its start.
+    pub first_lane: usize,
+    pub lanes: usize,
 }
 
 /// How a vehicle's path was made.
@@ -377,7 +419,7 @@ pub struct Origin {
     pub pattern: &'static str,
     /// Its `[[surveys]]` entry, if split from one.
     pub survey: Option<usize>,
-    /// A formation's leader.
+    /// A formation's leader, or the lost vehicle whose lanes a takeover mows.
     pub leader: Option<VehicleId>,
     /// The knot interval of a route's spline, s.
     pub knot_interval_s: Option<f64>,
@@ -399,6 +441,8 @@ pub struct Mission {
     pub monitor: MonitorSpec,
     pub deconfliction: DeconflictionSpec,
     pub vehicles: Vec<PlannedVehicle>,
+    /// Vehicles that wait to take over a lost vehicle's lanes (`spare = true`).
+    pub spares: Vec<Spare>,
     /// The file it came from, for messages.
     pub file: PathBuf,
     /// [`crate::journal::mission_hash`] of the file's bytes ([`Mission::parse`]), or of the
@@ -552,14 +596,14 @@ impl Mission {
 
         let d = &spec.discovery;
         positive("discovery.timeout_s", d.timeout_s)?;
+        let working = spec.vehicles.iter().filter(|v| !v.spare).count();
         if let Some(n) = d.min_vehicles
-            && (n == 0 || n > spec.vehicles.len())
+            && (n == 0 || n > working)
         {
             return Err(Problem::new(
                 "discovery.min_vehicles",
                 format!(
-                    "must be between 1 and the number of vehicles ({}), got {n}",
-                    spec.vehicles.len()
+                    "must be between 1 and the number of vehicles that are not spares ({working}), got {n}",
                 ),
             ));
         }
@@ -604,6 +648,12 @@ impl Mission {
         if spec.vehicles.is_empty() {
             return Err(Problem::new("vehicles", "lists no vehicle"));
         }
+        if working == 0 {
+            return Err(Problem::new(
+                "vehicles",
+                "lists only spares: a spare takes over another vehicle's lanes",
+            ));
+        }
         let base = file.parent().unwrap_or(Path::new(""));
         let mut ids: Vec<VehicleId> = Vec::with_capacity(spec.vehicles.len());
         let mut sides: Vec<Side> = Vec::with_capacity(spec.vehicles.len());
@@ -624,6 +674,7 @@ impl Mission {
         // Designs: surveys first, then each vehicle's own, then formations (leaders first).
         let mut designs: Vec<Option<(Design, Origin)>> = vec![None; spec.vehicles.len()];
         let mut in_survey: Vec<Option<usize>> = vec![None; spec.vehicles.len()];
+        let mut parts_of: Vec<Option<SurveyPart>> = vec![None; spec.vehicles.len()];
         for (j, survey) in spec.surveys.iter().enumerate() {
             let at = format!("surveys[{j}]");
             survey
@@ -647,6 +698,14 @@ impl Mission {
                     ));
                 }
                 let v = &spec.vehicles[i];
+                if v.spare {
+                    return Err(Problem::new(
+                        field,
+                        format!(
+                            "`{name}` is a spare (vehicles[{i}]): it gets lanes only when it takes over a lost vehicle's"
+                        ),
+                    ));
+                }
                 if v.path.is_some() || v.pattern.is_some() {
                     return Err(Problem::new(
                         field,
@@ -657,10 +716,20 @@ impl Mission {
                     ));
                 }
                 in_survey[i] = Some(j);
+                let mine = split::share(&lanes, part);
                 let route = survey
                     .lawnmower
-                    .route(&split::share(&lanes, part), &sides[i].start)
+                    .route(&mine, &sides[i].start)
                     .map_err(|p| under(&format!("{at}.lawnmower"), p))?;
+                let lane_end_s = survey
+                    .lawnmower
+                    .lane_end_times_s(&mine, &sides[i].start)
+                    .map_err(|p| under(&format!("{at}.lawnmower"), p))?;
+                parts_of[i] = Some(SurveyPart {
+                    lawnmower: survey.lawnmower.clone(),
+                    lanes: mine,
+                    lane_end_s,
+                });
                 let design = Design::of_route(&route, survey.lawnmower.motion().knot_interval_s)
                     .map_err(|p| under(&at, p))?;
                 designs[i] = Some(origin_of(design, "lawnmower", Some(j), None));
@@ -669,6 +738,15 @@ impl Mission {
         for (i, v) in spec.vehicles.iter().enumerate() {
             let at = |f: &str| format!("vehicles[{i}].{f}");
             if in_survey[i].is_some() {
+                continue;
+            }
+            if v.spare {
+                if v.path.is_some() || v.pattern.is_some() || v.duration_s.is_some() {
+                    return Err(Problem::new(
+                        at("spare"),
+                        "a spare has no path, pattern or duration_s of its own: it takes over a lost vehicle's lanes",
+                    ));
+                }
                 continue;
             }
             let start = &sides[i].start;
@@ -746,10 +824,16 @@ impl Mission {
                                 ));
                             }
                             crate::plan::finite(&at("pattern.offset_ned_m"), &f.offset_ned_m)?;
-                            if !ids.iter().any(|id| id.as_str() == f.leader) {
+                            let Some(l) = ids.iter().position(|id| id.as_str() == f.leader) else {
                                 return Err(Problem::new(
                                     at("pattern.leader"),
                                     format!("`{}` is not one of the [[vehicles]]", f.leader),
+                                ));
+                            };
+                            if spec.vehicles[l].spare {
+                                return Err(Problem::new(
+                                    at("pattern.leader"),
+                                    format!("`{}` is a spare: it has no path to follow", f.leader),
                                 ));
                             }
                             None
@@ -804,10 +888,18 @@ impl Mission {
         }
 
         let mut vehicles: Vec<PlannedVehicle> = Vec::with_capacity(spec.vehicles.len());
+        let mut spares = Vec::new();
         let mut refusals = Vec::new();
         let id_for_check = id.clone();
         for (i, v) in spec.vehicles.iter().enumerate() {
             let at = |f: &str| format!("vehicles[{i}].{f}");
+            if v.spare {
+                spares.push(Spare {
+                    id: ids[i].clone(),
+                    side: sides[i].clone(),
+                });
+                continue;
+            }
             let (design, origin) = designs[i].take().expect("every vehicle has a design");
             let written = origin.pattern == "path";
             // Where a problem of the path itself is reported.
@@ -955,6 +1047,7 @@ impl Mission {
                 kinematics: kin,
                 limits,
                 origin,
+                survey: parts_of[i].take(),
             });
         }
         let mission = Self {
@@ -968,10 +1061,105 @@ impl Mission {
             monitor: spec.monitor,
             deconfliction: spec.deconfliction,
             vehicles,
+            spares,
             file: file.to_path_buf(),
             source_hash,
         };
         Ok(Plan { mission, refusals })
+    }
+
+    pub fn spare(&self, id: &VehicleId) -> Option<&Spare> {
+        self.spares.iter().find(|s| &s.id == id)
+    }
+
+    /// The path on which `spare`, starting `from` where it is, mows the lanes `lost` had not
+    /// finished at τ = `tau_s` of its path (the lane under way again from its start): a
+    /// lawnmower over those lanes, checked against the spare's limits and by its agent file,
+    /// as a planned path is. Errors say why it cannot.
+    pub fn take_over(
+        &self,
+        lost: &PlannedVehicle,
+        tau_s: f64,
+        spare: &Spare,
+        from: Start,
+    ) -> Result<Takeover, String> {
+        let Some(part) = &lost.survey else {
+            return Err(format!(
+                "its path is a {}, not survey lanes: only lanes are taken over",
+                lost.origin.pattern
+            ));
+        };
+        let Some(first) = part.lane_end_s.iter().position(|&t| t > tau_s) else {
+            return Err(format!(
+                "it had mown all its {} lane(s) by τ = {tau_s:.1} s",
+                part.lanes.cross_m.len()
+            ));
+        };
+        let rest = Lanes {
+            cross_m: part.lanes.cross_m[first..].to_vec(),
+            spacing_m: part.lanes.spacing_m,
+        };
+        let lm = &part.lawnmower;
+        let plan = || -> Result<_, Problem> {
+            let route = lm.route(&rest, &from)?;
+            let design = Design::of_route(&route, lm.motion().knot_interval_s)?;
+            Ok((design, lm.lane_end_times_s(&rest, &from)?))
+        };
+        let (design, lane_end_s) = plan().map_err(|p| p.message)?;
+        let references =
+            to_reference_set(&design.axes).map_err(|(axis, e)| format!("axis {axis}: {e}"))?;
+        let dur = design.duration_s;
+        let kin = kinematics(&references, dur);
+        let limits = spare.side.limits.clone();
+        let refused = crate::limits::check(&spare.id, &design.axes, None, &kin, &limits);
+        if !refused.is_empty() {
+            let why: Vec<String> = refused.iter().map(|r| r.detail.clone()).collect();
+            return Err(format!("its limits refuse the path: {}", why.join("; ")));
+        }
+        if let Some((config, file)) = &spare.side.agent {
+            let assignment = shoal_msgs::PathAssignment {
+                mission_id: self.id.clone(),
+                start_epoch_s: 0.0,
+                duration_s: dur,
+                axes: design.axes.clone(),
+            };
+            if let Err(r) = shoal_agent::mission::Assignment::accept(assignment, config, 0.0) {
+                return Err(format!(
+                    "its agent file {} refuses the path: {}",
+                    file.display(),
+                    r.detail
+                ));
+            }
+        }
+        let origin = Origin {
+            pattern: "takeover",
+            survey: lost.origin.survey,
+            leader: Some(lost.id.clone()),
+            knot_interval_s: design.knot_interval_s,
+            deviation_m: design.deviation_m,
+        };
+        let lanes = rest.cross_m.len();
+        Ok(Takeover {
+            planned: PlannedVehicle {
+                id: spare.id.clone(),
+                axes: design.axes,
+                references,
+                duration_s: dur,
+                station_ne_m: None,
+                max_speed_m_s: kin.speed.value.max(0.0),
+                hull_radius_m: spare.side.hull_radius_m,
+                kinematics: kin,
+                limits,
+                origin,
+                survey: Some(SurveyPart {
+                    lawnmower: lm.clone(),
+                    lanes: rest,
+                    lane_end_s,
+                }),
+            },
+            first_lane: first,
+            lanes,
+        })
     }
 
     pub fn vehicle(&self, id: &VehicleId) -> Option<&PlannedVehicle> {
@@ -1007,6 +1195,7 @@ fn origin_of(
 }
 
 /// A vehicle's start, hull and limits: from its entry and the files it names.
+#[derive(Debug, Clone, PartialEq)]
 struct Side {
     start: Start,
     hull_radius_m: f64,

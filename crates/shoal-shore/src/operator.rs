@@ -136,6 +136,23 @@ impl Shore {
         }
     }
 
+    /// The shore's own command to one vehicle (not an operator's): sent and retried as one.
+    pub(super) fn order(&mut self, id: &VehicleId, command: CommandKind, out: &mut Vec<Action>) {
+        if matches!(command, CommandKind::Hold | CommandKind::Surface) {
+            self.pause(id);
+        }
+        self.commands.insert(
+            id.clone(),
+            PendingCommand {
+                command,
+                seq: 0,
+                attempts: 0,
+                last_sent_s: self.now_s,
+            },
+        );
+        self.send_command(id, out);
+    }
+
     /// Notes where the path stands (τ_p), once: a second hold keeps the first pause.
     fn pause(&mut self, id: &VehicleId) {
         let Phase::Running { epoch_s } = self.phase else {

@@ -46,7 +46,7 @@ use shoal_msgs::{
 
 use crate::deconflict::{Settings, Track, deconflict};
 use crate::error::ShoreError;
-use crate::journal::{FORMAT, Journal, JournalVehicle, SentAssignment, VERSION};
+use crate::journal::{FORMAT, Journal, JournalTakeover, JournalVehicle, SentAssignment, VERSION};
 use crate::mission::Mission;
 use crate::retime::advance_axes;
 
@@ -254,6 +254,21 @@ pub enum What {
     ActuatorFault {
         axis: Axis,
     },
+    /// A lost vehicle's remaining survey lanes go to a spare (`by`), which starts at
+    /// `start_epoch_s`.
+    TakenOver {
+        by: VehicleId,
+        /// Index of the first lane the spare mows, in the lost vehicle's part.
+        first_lane: usize,
+        lanes: usize,
+        start_epoch_s: f64,
+    },
+    /// A lost vehicle's lanes could not go to a spare (none free, or none can fly them).
+    TakeoverImpossible,
+    /// A vehicle whose lanes went to spare `by` is back: the shore tells it to surface.
+    BackAfterTakeover {
+        by: VehicleId,
+    },
     /// A paused vehicle goes on with the rest of its path from where it stopped.
     PathResumed {
         /// τ of the path where it paused, s.
@@ -296,6 +311,8 @@ pub enum Outcome {
     NotStarted,
     /// Aborted by the operator (thrusters stopped).
     Aborted,
+    /// Lost, and its remaining lanes given to a spare (`taken_over_by`).
+    TakenOver,
     /// None of the above, yet not done when the mission ended.
     Unfinished,
 }
@@ -324,6 +341,9 @@ pub struct VehicleSummary {
     pub rejoins: u32,
     pub state_messages: u64,
     pub errors: Vec<AxisError>,
+    /// Lost, its remaining lanes mown by this spare.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub taken_over_by: Option<VehicleId>,
 }
 
 /// The mission at the end.
@@ -428,6 +448,10 @@ struct Slot {
     paused_tau_s: Option<f64>,
     /// Aborted by the operator: its part of the mission is over.
     aborted: bool,
+    /// Lost, its remaining lanes given to this spare.
+    taken_over_by: Option<VehicleId>,
+    /// A spare's slot: what its takeover was planned from.
+    takeover: Option<JournalTakeover>,
 }
 
 impl Slot {
@@ -452,6 +476,8 @@ impl Slot {
             lag_s: 0.0,
             paused_tau_s: None,
             aborted: false,
+            taken_over_by: None,
+            takeover: None,
         }
     }
 
@@ -601,8 +627,51 @@ impl Shore {
             }
             shore.phase = Phase::Running { epoch_s };
             shore.planned_s = journal.planned_t_s;
-            for (i, jv) in journal.vehicles.iter().enumerate() {
+            // Spares' takeovers last, each once the vehicle it took over from is planned (a
+            // spare may take over from a spare).
+            let mut order: Vec<usize> = (0..journal.vehicles.len())
+                .filter(|&i| journal.vehicles[i].takeover.is_none())
+                .collect();
+            let mut left: Vec<usize> = (0..journal.vehicles.len())
+                .filter(|&i| journal.vehicles[i].takeover.is_some())
+                .collect();
+            while !left.is_empty() {
+                let before = left.len();
+                let ready: Vec<usize> = left
+                    .iter()
+                    .copied()
+                    .filter(|&i| {
+                        let of = &journal.vehicles[i]
+                            .takeover
+                            .as_ref()
+                            .expect("a takeover")
+                            .of;
+                        order.iter().any(|&k| &journal.vehicles[k].vehicle == of)
+                    })
+                    .collect();
+                left.retain(|i| !ready.contains(i));
+                order.extend(ready);
+                if left.len() == before {
+                    let jv = &journal.vehicles[left[0]];
+                    return Err(bad(format!(
+                        "vehicles[{}].takeover.of: `{}` has no slot in the journal",
+                        left[0],
+                        jv.takeover.as_ref().expect("a takeover").of
+                    )));
+                }
+            }
+            for i in order {
+                let jv = &journal.vehicles[i];
                 let at = format!("vehicles[{i}]");
+                if let Some(t) = &jv.takeover {
+                    let planned = shore.plan_takeover(&jv.vehicle, t).map_err(|m| {
+                        bad(format!(
+                            "{at}.takeover: `{}` cannot take over again: {m}",
+                            jv.vehicle
+                        ))
+                    })?;
+                    shore.mission.vehicles.push(planned.planned);
+                }
                 let index = shore
                     .mission
                     .vehicles
@@ -629,6 +698,8 @@ impl Shore {
                 slot.lag_s = jv.lag_s;
                 slot.paused_tau_s = jv.paused_tau_s;
                 slot.aborted = jv.aborted;
+                slot.taken_over_by = jv.taken_over_by.clone();
+                slot.takeover = jv.takeover.clone();
                 if let Some(a) = &jv.acked {
                     let axes = &a.assignment.axes;
                     let references =
@@ -721,6 +792,8 @@ impl Shore {
                     lag_s: s.lag_s,
                     paused_tau_s: s.paused_tau_s,
                     aborted: s.aborted,
+                    taken_over_by: s.taken_over_by.clone(),
+                    takeover: s.takeover.clone(),
                 }
             })
             .collect();
@@ -971,6 +1044,7 @@ impl Shore {
                     "liveliness token reappeared".into(),
                 );
                 self.rejoined(&vehicle);
+                self.surface_if_taken_over(&vehicle, out);
             }
         } else {
             // A restarted agent is a new session (`boot`) and counts from 1 on its own.
@@ -991,6 +1065,7 @@ impl Shore {
                     },
                     format!("liveliness token disappeared at t = {now:.2} s{since}"),
                 );
+                self.take_over(&vehicle, out);
             }
         }
     }
@@ -1565,6 +1640,7 @@ impl Shore {
                 },
                 format!("no state for {silent:.2} s (limit {limit} s){last}"),
             );
+            self.take_over(&id, out);
         }
     }
 
@@ -1655,6 +1731,213 @@ impl Shore {
         }
     }
 
+    /// A lost vehicle's remaining survey lanes go to the first spare of the mission that is
+    /// present and free, from where that spare last said it was; the spare's path starts
+    /// `start_lead_s` from now, later if deconfliction against the other vehicles' paths asks
+    /// (the lost vehicle is not among them: the shore no longer knows where it is, and its own
+    /// failsafe holds it, then surfaces it). Reported either way.
+    fn take_over(&mut self, lost: &VehicleId, out: &mut Vec<Action>) {
+        let Phase::Running { epoch_s } = self.phase else {
+            return;
+        };
+        if self.mission.spares.is_empty() {
+            return;
+        }
+        let Some(slot) = self.slots.get(lost) else {
+            return;
+        };
+        if slot.done
+            || slot.aborted
+            || slot.taken_over_by.is_some()
+            || !matches!(slot.assign, Assign::Pending | Assign::Acked)
+        {
+            return;
+        }
+        let duration_s = self.mission.vehicles[slot.index].duration_s;
+        let tau_s = slot
+            .paused_tau_s
+            .unwrap_or(self.now_s - slot.planned_start_s(epoch_s))
+            .clamp(0.0, duration_s);
+        let free: Vec<VehicleId> = self
+            .mission
+            .spares
+            .iter()
+            .map(|s| s.id.clone())
+            .filter(|id| !self.slots.contains_key(id) && self.present(id))
+            .collect();
+        let mut why = Vec::new();
+        for spare in free {
+            let from = self.where_is(&spare);
+            let t = JournalTakeover {
+                of: lost.clone(),
+                tau_s,
+                from_ned_m: from.ned_m,
+                from_yaw_rad: from.yaw_rad,
+            };
+            let planned = match self.plan_takeover(&spare, &t) {
+                Ok(p) => p,
+                Err(e) => {
+                    why.push(format!("{spare}: {e}"));
+                    continue;
+                }
+            };
+            let shift_s = match self.spare_shift(&planned.planned, epoch_s) {
+                Ok(s) => s,
+                Err(e) => {
+                    why.push(format!("{spare}: {e}"));
+                    continue;
+                }
+            };
+            let start = epoch_s + shift_s;
+            let (first_lane, lanes) = (planned.first_lane, planned.lanes);
+            let index = self.mission.vehicles.len();
+            self.mission.vehicles.push(planned.planned);
+            let mut slot = Slot::new(index, shift_s);
+            slot.takeover = Some(t);
+            self.slots.insert(spare.clone(), slot);
+            self.slots.get_mut(lost).expect("present").taken_over_by = Some(spare.clone());
+            self.dirty = true;
+            self.report(
+                out,
+                Level::Warn,
+                Some(lost),
+                What::TakenOver {
+                    by: spare.clone(),
+                    first_lane,
+                    lanes,
+                    start_epoch_s: start,
+                },
+                format!(
+                    "lost at τ = {tau_s:.1} s of its path: spare {spare} mows its {lanes} remaining lane(s) from lane {first_lane}, starting t = {start:.2} s"
+                ),
+            );
+            self.send(&spare, out);
+            return;
+        }
+        let detail = if why.is_empty() {
+            "no spare of the mission is present and free".to_owned()
+        } else {
+            why.join("; ")
+        };
+        self.report(
+            out,
+            Level::Alarm,
+            Some(lost),
+            What::TakeoverImpossible,
+            format!("its remaining lanes stay undone: {detail}"),
+        );
+    }
+
+    /// The spare's path of takeover `t` ([`Mission::take_over`]).
+    fn plan_takeover(
+        &self,
+        spare: &VehicleId,
+        t: &JournalTakeover,
+    ) -> Result<crate::mission::Takeover, String> {
+        let s = self
+            .mission
+            .spare(spare)
+            .ok_or_else(|| format!("`{spare}` is not a spare of the mission"))?;
+        let lost = self
+            .mission
+            .vehicle(&t.of)
+            .ok_or_else(|| format!("`{}` has no path in the mission", t.of))?;
+        let from = crate::plan::Start {
+            ned_m: t.from_ned_m,
+            yaw_rad: t.from_yaw_rad,
+        };
+        self.mission.take_over(lost, t.tau_s, s, from)
+    }
+
+    /// Where a vehicle last said it was, else where the mission says its spare waits.
+    fn where_is(&self, id: &VehicleId) -> crate::plan::Start {
+        let pose = self.registry.get(id).and_then(|e| e.pose);
+        match pose {
+            Some(shoal_msgs::Pose {
+                north_m: Some(n),
+                east_m: Some(e),
+                depth_m,
+                yaw_rad,
+                ..
+            }) => crate::plan::Start {
+                ned_m: Some([n, e, depth_m.max(0.0)]),
+                yaw_rad: Some(yaw_rad),
+            },
+            _ => self
+                .mission
+                .spare(id)
+                .map(|s| s.start())
+                .unwrap_or_default(),
+        }
+    }
+
+    /// The spare's delay after the common epoch: from `start_lead_s` ahead of now, then in
+    /// `shift_step_s` steps up to `max_shift_s` more under `time-shift` until it keeps clear of
+    /// every other vehicle that still has a path (done ones hold their end); `reject` refuses a
+    /// conflict, `off` does not look.
+    fn spare_shift(
+        &self,
+        planned: &crate::mission::PlannedVehicle,
+        epoch_s: f64,
+    ) -> Result<f64, String> {
+        let earliest = (self.now_s + self.mission.start_lead_s - epoch_s).max(0.0);
+        let settings = Settings::from(&self.mission.deconfliction);
+        if settings.strategy == crate::deconflict::Strategy::Off {
+            return Ok(earliest);
+        }
+        let mut tracks = Vec::new();
+        let mut shifts = Vec::new();
+        for (id, s) in &self.slots {
+            let gone = self.registry.get(id).is_none_or(|e| e.lost || !e.alive);
+            if s.aborted || s.taken_over_by.is_some() || gone {
+                continue;
+            }
+            tracks.push(Track::from(&self.mission.vehicles[s.index]));
+            shifts.push(s.shift_s + s.lag_s);
+        }
+        tracks.push(Track::from(planned));
+        let now_rel = self.now_s - epoch_s;
+        let max_extra = match settings.strategy {
+            crate::deconflict::Strategy::TimeShift => settings.max_shift_s,
+            _ => 0.0,
+        };
+        let mut extra = 0.0;
+        loop {
+            shifts.push(earliest + extra);
+            // What already happened is not a conflict: the spare waited at its start then.
+            let c = crate::deconflict::conflicts(&tracks, &shifts, &settings)
+                .into_iter()
+                .find(|c| c.b == planned.id && c.t_s >= now_rel);
+            shifts.pop();
+            let Some(c) = c else {
+                return Ok(earliest + extra);
+            };
+            extra += settings.shift_step_s;
+            if extra > max_extra + 1e-9 {
+                return Err(format!("deconfliction: {c}"));
+            }
+        }
+    }
+
+    /// A vehicle whose lanes went to a spare is back: it must not mow them too, so it surfaces.
+    fn surface_if_taken_over(&mut self, vehicle: &VehicleId, out: &mut Vec<Action>) {
+        let Some(by) = self
+            .slots
+            .get(vehicle)
+            .and_then(|s| s.taken_over_by.clone())
+        else {
+            return;
+        };
+        self.report(
+            out,
+            Level::Warn,
+            Some(vehicle),
+            What::BackAfterTakeover { by: by.clone() },
+            format!("back, but its lanes went to spare {by}: told to surface"),
+        );
+        self.order(vehicle, CommandKind::Surface, out);
+    }
+
     fn retries(&mut self, out: &mut Vec<Action>) {
         let now = self.now_s;
         let a = self.mission.assignment.clone();
@@ -1692,6 +1975,7 @@ impl Shore {
         let settled = self.slots.values().all(|s| {
             s.done
                 || s.aborted
+                || s.taken_over_by.is_some()
                 || matches!(
                     s.assign,
                     Assign::Refused | Assign::Unacknowledged | Assign::Over
@@ -1702,7 +1986,9 @@ impl Shore {
             .slots
             .values()
             .map(|s| {
-                if s.paused_tau_s.is_some() && !s.aborted {
+                if s.taken_over_by.is_some() {
+                    epoch_s
+                } else if s.paused_tau_s.is_some() && !s.aborted {
                     f64::INFINITY
                 } else {
                     s.planned_start_s(epoch_s) + self.mission.vehicles[s.index].duration_s
@@ -1762,6 +2048,7 @@ impl Shore {
                     (None, _) => Outcome::NotStarted,
                     (Some(s), _) if s.aborted => Outcome::Aborted,
                     (Some(s), _) if s.done => Outcome::Completed,
+                    (Some(s), _) if s.taken_over_by.is_some() => Outcome::TakenOver,
                     (Some(s), _) if s.assign == Assign::Refused => Outcome::Refused,
                     (Some(s), _) if s.assign == Assign::Unacknowledged => Outcome::Unacknowledged,
                     // No entry: not seen since a resume.
@@ -1803,14 +2090,33 @@ impl Shore {
                     rejoins: slot.map_or(0, |s| s.prior_rejoins) + e.map_or(0, |e| e.rejoins),
                     state_messages: e.map_or(0, |e| e.state_messages),
                     errors,
+                    taken_over_by: slot.and_then(|s| s.taken_over_by.clone()),
                 }
             })
             .collect();
+        // A part is done when its vehicle completed it, or the spare that took it over did.
+        let done = |v: &VehicleSummary| {
+            let mut v = v;
+            for _ in 0..=vehicles.len() {
+                if v.outcome == Outcome::Completed {
+                    return true;
+                }
+                let Some(by) = &v.taken_over_by else {
+                    return false;
+                };
+                let Some(next) = vehicles.iter().find(|w| &w.vehicle == by) else {
+                    return false;
+                };
+                v = next;
+            }
+            false
+        };
+        let success = vehicles.iter().all(done);
         Summary {
             mission: self.mission.id.clone(),
             t_s: self.now_s,
             start_epoch_s: self.start_epoch_s(),
-            success: vehicles.iter().all(|v| v.outcome == Outcome::Completed),
+            success,
             vehicles,
             bad_messages: self.bad_messages,
         }

@@ -1334,3 +1334,288 @@ fn an_actuator_fault_in_telemetry_is_raised_once() {
         "once"
     );
 }
+
+/// Two vehicles split four lanes; `spare1` waits at the east edge.
+const SPARE_MISSION: &str = r#"
+mission = "m1"
+fleet = "lab"
+start_lead_s = 3.0
+
+[monitor]
+lost_after_s = 0.6
+settle_s = 1.0
+finish_grace_s = 2.0
+
+[deconfliction]
+safety_distance_m = 0.3
+strategy = "time-shift"
+
+[[surveys]]
+vehicles = ["auv1", "auv2"]
+lawnmower = { north_m = [-4.0, 4.0], east_m = [-2.0, 2.0], depth_m = 1.5, spacing_m = 1.0, speed_m_s = 0.25, turn_radius_m = 0.5 }
+
+[[vehicles]]
+id = "auv1"
+start_ned_m = [-5.0, -1.5, 0.5]
+start_yaw_rad = 0.0
+hull_radius_m = 0.3
+
+[[vehicles]]
+id = "auv2"
+start_ned_m = [-5.0, 0.5, 0.5]
+start_yaw_rad = 0.0
+hull_radius_m = 0.3
+
+[[vehicles]]
+id = "spare1"
+spare = true
+start_ned_m = [-5.0, 3.5, 0.5]
+start_yaw_rad = 0.0
+hull_radius_m = 0.3
+"#;
+
+impl Harness {
+    /// A state with a position (north, east, down).
+    fn state_at(&mut self, vehicle: &str, mode: AgentMode, ned: [f64; 3], t: f64) -> Vec<Action> {
+        let key = format!("shoal/lab/{vehicle}/state");
+        let h = self.header(vehicle, &key, t);
+        let body = VehicleState {
+            mode,
+            pose: Pose {
+                north_m: Some(ned[0]),
+                east_m: Some(ned[1]),
+                depth_m: ned[2],
+                roll_rad: 0.0,
+                pitch_rad: 0.0,
+                yaw_rad: 0.0,
+            },
+            pose_rate: PoseRate {
+                north_m_s: Some(0.0),
+                east_m_s: Some(0.0),
+                depth_m_s: Some(0.0),
+                roll_rad_s: None,
+                pitch_rad_s: None,
+                yaw_rad_s: None,
+            },
+        };
+        let payload = encode(&h, &body).unwrap();
+        self.shore.handle(Event::Sample { key, payload }, t)
+    }
+}
+
+/// The spare mission under way: both surveyors acked, every vehicle reporting; returns the
+/// harness, the epoch and τ in the middle of auv2's second lane.
+fn spare_mission_under_way() -> (Harness, f64, f64) {
+    let mut h = Harness::new(SPARE_MISSION);
+    let mut out = h.alive("spare1", true, 0.0);
+    out.extend(h.alive("auv1", true, 0.0));
+    out.extend(h.alive("auv2", true, 0.0));
+    let q = queries(&out);
+    let who: Vec<&str> = q.iter().map(|(v, _, _)| v.as_str()).collect();
+    assert_eq!(who, ["auv1", "auv2"], "a spare gets no path of its own");
+    let epoch = q[0].2.start_epoch_s;
+    for (v, seq, _) in &q {
+        h.ack(v.as_str(), *seq, Ok(()), 0.1);
+    }
+    let ends = h
+        .shore
+        .mission()
+        .vehicle(&v("auv2"))
+        .unwrap()
+        .survey
+        .as_ref()
+        .unwrap()
+        .lane_end_s
+        .clone();
+    assert_eq!(ends.len(), 2);
+    let tau = 0.5 * (ends[0] + ends[1]);
+    let mut t = epoch;
+    while t < epoch + tau {
+        h.state_at("auv1", AgentMode::Tracking, [0.0, -1.5, 1.5], t);
+        h.state_at("auv2", AgentMode::Tracking, [0.0, 0.5, 1.5], t);
+        h.state_at("spare1", AgentMode::Idle, [-5.0, 3.4, 0.5], t);
+        t += 0.2;
+    }
+    (h, epoch, tau)
+}
+
+#[test]
+fn a_spare_takes_over_the_lanes_a_lost_vehicle_had_not_finished() {
+    let (mut h, epoch, tau) = spare_mission_under_way();
+    let t_lost = epoch + tau;
+    let out = h.alive("auv2", false, t_lost);
+    let r = find(&out, |w| matches!(w, What::TakenOver { .. })).expect("taken over");
+    assert_eq!(r.vehicle.as_ref().map(|v| v.as_str()), Some("auv2"));
+    let What::TakenOver {
+        by,
+        first_lane,
+        lanes,
+        start_epoch_s,
+    } = &r.what
+    else {
+        unreachable!()
+    };
+    assert_eq!(
+        (by.as_str(), *first_lane, *lanes),
+        ("spare1", 1, 1),
+        "{}",
+        r.detail
+    );
+    assert!(*start_epoch_s >= t_lost + 3.0 - 1e-9, "{}", r.detail);
+    let q = queries(&out);
+    assert_eq!(q.len(), 1);
+    let (spare, seq, a) = &q[0];
+    assert_eq!(spare.as_str(), "spare1");
+    assert_eq!(a.start_epoch_s, *start_epoch_s);
+    // From where the spare said it was, to auv2's second lane (east 1.5 m) and along it.
+    let refs = shoal_agent::path::to_reference_set(&a.axes).unwrap();
+    let p0 = refs.sample(0.0);
+    assert!((p0.axes[0].value + 5.0).abs() < 1e-6 && (p0.axes[1].value - 3.4).abs() < 1e-6);
+    let lane = h
+        .shore
+        .mission()
+        .vehicle(&v("spare1"))
+        .unwrap()
+        .survey
+        .clone()
+        .unwrap();
+    assert_eq!(lane.lanes.cross_m, [1.5]);
+    let end = refs.sample(a.duration_s);
+    assert!(
+        (end.axes[1].value - 1.5).abs() < 1e-6,
+        "ends on the lane: {:?}",
+        end.axes[1]
+    );
+
+    // The spare mows it; auv1 finishes; the mission succeeds with auv2's part done by spare1.
+    h.ack("spare1", *seq, Ok(()), t_lost + 0.2);
+    let t_end = a.start_epoch_s + a.duration_s;
+    h.state_at("auv1", AgentMode::Done, [4.0, -0.5, 1.5], t_end - 1.0);
+    // auv2 comes back meanwhile: its lanes are the spare's now, so it is told to surface.
+    h.boots.insert("auv2".into(), 1);
+    let out = h.alive("auv2", true, t_end - 0.5);
+    assert!(
+        find(
+            &out,
+            |w| matches!(w, What::BackAfterTakeover { by } if by.as_str() == "spare1")
+        )
+        .is_some()
+    );
+    let c = commands(&out);
+    assert_eq!(c.len(), 1);
+    assert_eq!((c[0].0.as_str(), c[0].2), ("auv2", CommandKind::Surface));
+    let out = h.state_at("spare1", AgentMode::Done, [4.0, 1.5, 1.5], t_end);
+    let s = summary(&out).expect("the mission ends when the spare is done");
+    assert!(s.success, "{s:?}");
+    let lost = s
+        .vehicles
+        .iter()
+        .find(|x| x.vehicle.as_str() == "auv2")
+        .unwrap();
+    assert_eq!(lost.outcome, Outcome::TakenOver);
+    assert_eq!(
+        lost.taken_over_by.as_ref().map(|v| v.as_str()),
+        Some("spare1")
+    );
+    let sp = s
+        .vehicles
+        .iter()
+        .find(|x| x.vehicle.as_str() == "spare1")
+        .unwrap();
+    assert_eq!(sp.outcome, Outcome::Completed);
+}
+
+#[test]
+fn without_a_free_spare_the_lanes_stay_undone_and_the_operator_is_told() {
+    let (mut h, epoch, tau) = spare_mission_under_way();
+    // The spare is gone first: nobody can take over.
+    h.alive("spare1", false, epoch + tau - 1.0);
+    let out = h.alive("auv2", false, epoch + tau);
+    let r = find(&out, |w| matches!(w, What::TakeoverImpossible)).expect("reported");
+    assert_eq!(r.level, Level::Alarm);
+    assert!(
+        r.detail
+            .contains("no spare of the mission is present and free"),
+        "{}",
+        r.detail
+    );
+    assert!(queries(&out).is_empty());
+    // A vehicle lost after its last lane leaves nothing to take over.
+    let (mut h, epoch, _) = spare_mission_under_way();
+    let ends = h
+        .shore
+        .mission()
+        .vehicle(&v("auv1"))
+        .unwrap()
+        .survey
+        .as_ref()
+        .unwrap()
+        .lane_end_s
+        .clone();
+    let out = h.alive("auv1", false, epoch + ends[1] + 0.5);
+    let r = find(&out, |w| matches!(w, What::TakeoverImpossible)).expect("reported");
+    assert!(
+        r.detail.contains("had mown all its 2 lane(s)"),
+        "{}",
+        r.detail
+    );
+}
+
+#[test]
+fn a_resumed_shore_plans_the_same_takeover_again() {
+    let (mut h, epoch, tau) = spare_mission_under_way();
+    let out = h.alive("auv2", false, epoch + tau);
+    let (_, seq, sent) = queries(&out).remove(0);
+    let out = h.ack("spare1", seq, Ok(()), epoch + tau + 0.3);
+    let journal = journal_of(&out).expect("journaled");
+    let jv = journal
+        .vehicles
+        .iter()
+        .find(|j| j.vehicle.as_str() == "spare1")
+        .unwrap();
+    assert_eq!(jv.takeover.as_ref().map(|t| t.of.as_str()), Some("auv2"));
+    let r = resumed(SPARE_MISSION, &journal, &h);
+    let before = h.shore.mission().vehicle(&v("spare1")).unwrap();
+    let after = r
+        .shore
+        .mission()
+        .vehicle(&v("spare1"))
+        .expect("planned again");
+    assert_eq!(after.axes, before.axes);
+    assert_eq!(after.axes, sent.axes);
+    let s = r.shore.summary();
+    let lost = s
+        .vehicles
+        .iter()
+        .find(|x| x.vehicle.as_str() == "auv2")
+        .unwrap();
+    assert_eq!(
+        lost.taken_over_by.as_ref().map(|v| v.as_str()),
+        Some("spare1")
+    );
+}
+
+#[test]
+fn spares_are_checked_where_the_file_says_so() {
+    let err = |text: &str| match Mission::parse(text, Path::new("m.toml")) {
+        Ok(_) => panic!("accepted"),
+        Err(e) => e.to_string(),
+    };
+    let e = err(&SPARE_MISSION.replace(
+        "id = \"spare1\"\nspare = true",
+        "id = \"spare1\"\nspare = true\npath.z = { kind = \"constant\", value = 1.0 }",
+    ));
+    assert!(e.contains("vehicles[2].spare: a spare has no path"), "{e}");
+    let e = err(&SPARE_MISSION.replace(
+        "vehicles = [\"auv1\", \"auv2\"]",
+        "vehicles = [\"auv1\", \"spare1\"]",
+    ));
+    assert!(
+        e.contains("surveys[0].vehicles[1]: `spare1` is a spare"),
+        "{e}"
+    );
+    let m = mission(SPARE_MISSION);
+    assert_eq!(m.vehicles.len(), 2);
+    assert_eq!(m.spares.len(), 1);
+    assert_eq!(m.spares[0].start().ned_m, Some([-5.0, 3.5, 0.5]));
+}

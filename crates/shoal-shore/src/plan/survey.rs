@@ -16,7 +16,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 
 use serde::{Deserialize, Serialize};
 
-use super::route::{Heading, Route, distance};
+use super::route::{Heading, Move, Profile, Route, distance};
 use super::{Motion, Start, positive};
 use crate::mission::Problem;
 
@@ -217,6 +217,45 @@ impl Lawnmower {
     }
 }
 
+impl Lawnmower {
+    /// Route time at which each lane of `lanes` ends, on [`Lawnmower::route`] from `start`:
+    /// the route over the first k + 1 lanes is the same track up to the end of lane k, so its
+    /// length is where lane k ends along the whole route's track, and the whole track's
+    /// profile gives the time it gets there.
+    pub fn lane_end_times_s(&self, lanes: &Lanes, start: &Start) -> Result<Vec<f64>, Problem> {
+        let track = |r: &Route| match r.moves.last() {
+            Some((t0, Move::Track { profile, .. })) => Some((*t0, *profile)),
+            _ => None,
+        };
+        let whole = self.route(lanes, start)?;
+        let (t0, profile) = track(&whole).expect("a lawnmower route ends with its lanes' track");
+        (1..=lanes.cross_m.len())
+            .map(|n| {
+                let prefix = Lanes {
+                    cross_m: lanes.cross_m[..n].to_vec(),
+                    spacing_m: lanes.spacing_m,
+                };
+                let (_, p) = track(&self.route(&prefix, start)?).expect("a lanes' track");
+                Ok(t0 + time_at_length(&profile, p.length))
+            })
+            .collect()
+    }
+}
+
+/// The time a profile reaches `length` (bisection: distance grows with time).
+fn time_at_length(p: &Profile, length: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, p.duration_s);
+    for _ in 0..64 {
+        let mid = 0.5 * (lo + hi);
+        if p.at(mid) < length {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -322,5 +361,35 @@ mod tests {
         assert!(r.duration_s() > direct.duration_s());
         let end = r.end();
         assert!((end[0] - direct.end()[0]).abs() < 1e-9);
+    }
+
+    #[test]
+    fn lane_end_times_fall_where_the_route_reaches_each_lane_end() {
+        let lm = tank_survey();
+        let lanes = lm.lanes();
+        let start = Start {
+            ned_m: Some([-5.0, -1.5, 0.5]),
+            yaw_rad: Some(0.0),
+        };
+        let route = lm.route(&lanes, &start).unwrap();
+        let ends = lm.lane_end_times_s(&lanes, &start).unwrap();
+        assert_eq!(ends.len(), lanes.cross_m.len());
+        assert!(ends.windows(2).all(|w| w[0] < w[1]), "{ends:?}");
+        // At rest the distance to go is below f64's resolution for the last ~0.1 ms.
+        assert!((ends.last().unwrap() - route.duration_s()).abs() < 1e-3);
+        let r = lm.turn_radius_m;
+        for (k, (&t, &c)) in ends.iter().zip(&lanes.cross_m).enumerate() {
+            let along = if k % 2 == 0 {
+                lm.north_m[1] - r
+            } else {
+                lm.north_m[0] + r
+            };
+            let p = route.at(t);
+            let miss = (p[0] - along).hypot(p[1] - c);
+            assert!(
+                miss < 1e-6,
+                "lane {k} ends {miss} m from its end at t = {t}"
+            );
+        }
     }
 }

@@ -99,6 +99,9 @@ pub struct JournalTakeover {
     pub of: VehicleId,
     /// τ of its path when it was lost, s.
     pub tau_s: f64,
+    /// Lanes left out at the start of what remained (the lost vehicle was last seen on them).
+    #[serde(default)]
+    pub skipped_lanes: usize,
     /// Where the spare was (north, east, down), m, and its heading, rad.
     pub from_ned_m: Option<[f64; 3]>,
     pub from_yaw_rad: Option<f64>,

@@ -1073,13 +1073,14 @@ impl Mission {
     }
 
     /// The path on which `spare`, starting `from` where it is, mows the lanes `lost` had not
-    /// finished at τ = `tau_s` of its path (the lane under way again from its start): a
-    /// lawnmower over those lanes, checked against the spare's limits and by its agent file,
-    /// as a planned path is. Errors say why it cannot.
+    /// finished at τ = `tau_s` of its path (the lane under way again from its start), less
+    /// the first `skip` of them: a lawnmower over those lanes, checked against the spare's
+    /// limits and by its agent file, as a planned path is. Errors say why it cannot.
     pub fn take_over(
         &self,
         lost: &PlannedVehicle,
         tau_s: f64,
+        skip: usize,
         spare: &Spare,
         from: Start,
     ) -> Result<Takeover, String> {
@@ -1095,6 +1096,13 @@ impl Mission {
                 part.lanes.cross_m.len()
             ));
         };
+        let first = first + skip;
+        if first >= part.lanes.cross_m.len() {
+            return Err(format!(
+                "none of its lanes is left to take over (lanes {}.. skipped)",
+                first - skip
+            ));
+        }
         let rest = Lanes {
             cross_m: part.lanes.cross_m[first..].to_vec(),
             spacing_m: part.lanes.spacing_m,

@@ -261,6 +261,8 @@ pub enum What {
         /// Index of the first lane the spare mows, in the lost vehicle's part.
         first_lane: usize,
         lanes: usize,
+        /// Lanes before `first_lane` left undone: the lost vehicle was last seen on them.
+        skipped_lanes: usize,
         start_epoch_s: f64,
     },
     /// A lost vehicle's lanes could not go to a spare (none free, or none can fly them).
@@ -1765,21 +1767,52 @@ impl Shore {
             .map(|s| s.id.clone())
             .filter(|id| !self.slots.contains_key(id) && self.present(id))
             .collect();
+        // Where the lost vehicle was last seen: its failsafe holds it there, then takes it up
+        // (and a vehicle heavier than water sinks back once its thrusters stop), so the spare
+        // keeps clear of that column, leaving out a lane that passes through it.
+        let off = self.mission.deconfliction.strategy == crate::deconflict::Strategy::Off;
+        let column = self
+            .registry
+            .get(lost)
+            .and_then(|e| e.pose)
+            .filter(|_| !off)
+            .and_then(|p| {
+                let (n, e) = (p.north_m?, p.east_m?);
+                let r = self.mission.vehicle(lost)?.hull_radius_m;
+                Some(([n, e], r))
+            });
         let mut why = Vec::new();
         for spare in free {
             let from = self.where_is(&spare);
-            let t = JournalTakeover {
-                of: lost.clone(),
-                tau_s,
-                from_ned_m: from.ned_m,
-                from_yaw_rad: from.yaw_rad,
-            };
-            let planned = match self.plan_takeover(&spare, &t) {
-                Ok(p) => p,
-                Err(e) => {
-                    why.push(format!("{spare}: {e}"));
-                    continue;
+            let mut planned = None;
+            for skipped_lanes in 0.. {
+                let t = JournalTakeover {
+                    of: lost.clone(),
+                    tau_s,
+                    skipped_lanes,
+                    from_ned_m: from.ned_m,
+                    from_yaw_rad: from.yaw_rad,
+                };
+                let p = match self.plan_takeover(&spare, &t) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        why.push(format!("{spare}: {e}"));
+                        break;
+                    }
+                };
+                match column.and_then(|c| self.through_column(&p.planned, c)) {
+                    None => {
+                        planned = Some((t, p));
+                        break;
+                    }
+                    Some(d) => why.push(format!(
+                        "{spare}: lane {} passes {d:.2} m from where {lost} was last seen",
+                        p.first_lane
+                    )),
                 }
+            }
+            let Some((t, planned)) = planned else {
+                continue;
             };
             let shift_s = match self.spare_shift(&planned.planned, epoch_s) {
                 Ok(s) => s,
@@ -1792,23 +1825,34 @@ impl Shore {
             let (first_lane, lanes) = (planned.first_lane, planned.lanes);
             let index = self.mission.vehicles.len();
             self.mission.vehicles.push(planned.planned);
+            let skipped = t.skipped_lanes;
             let mut slot = Slot::new(index, shift_s);
             slot.takeover = Some(t);
             self.slots.insert(spare.clone(), slot);
             self.slots.get_mut(lost).expect("present").taken_over_by = Some(spare.clone());
             self.dirty = true;
+            let left = if skipped > 0 {
+                format!(
+                    "; {skipped} lane(s) from lane {} left undone ({})",
+                    first_lane - skipped,
+                    why.join("; ")
+                )
+            } else {
+                String::new()
+            };
             self.report(
                 out,
-                Level::Warn,
+                if skipped > 0 { Level::Alarm } else { Level::Warn },
                 Some(lost),
                 What::TakenOver {
                     by: spare.clone(),
                     first_lane,
                     lanes,
+                    skipped_lanes: skipped,
                     start_epoch_s: start,
                 },
                 format!(
-                    "lost at τ = {tau_s:.1} s of its path: spare {spare} mows its {lanes} remaining lane(s) from lane {first_lane}, starting t = {start:.2} s"
+                    "lost at τ = {tau_s:.1} s of its path: spare {spare} mows {lanes} of its remaining lane(s) from lane {first_lane}, starting t = {start:.2} s{left}"
                 ),
             );
             self.send(&spare, out);
@@ -1846,7 +1890,29 @@ impl Shore {
             ned_m: t.from_ned_m,
             yaw_rad: t.from_yaw_rad,
         };
-        self.mission.take_over(lost, t.tau_s, s, from)
+        self.mission
+            .take_over(lost, t.tau_s, t.skipped_lanes, s, from)
+    }
+
+    /// The closest the path comes, horizontally, to a vertical column at `center` (the
+    /// lost vehicle's last x-y, `radius` its hull), when closer than both hulls and the safety
+    /// distance: sampled every 50 ms, less what the path can move between samples.
+    fn through_column(
+        &self,
+        path: &crate::mission::PlannedVehicle,
+        (center, radius): ([f64; 2], f64),
+    ) -> Option<f64> {
+        let keep = radius + path.hull_radius_m + self.mission.deconfliction.safety_distance_m;
+        let dt = 0.05;
+        let slack = 0.5 * path.max_speed_m_s * dt;
+        let n = (path.duration_s / dt).ceil() as usize;
+        let closest = (0..=n)
+            .map(|k| {
+                let s = path.references.sample((k as f64 * dt).min(path.duration_s));
+                (s.axes[0].value - center[0]).hypot(s.axes[1].value - center[1])
+            })
+            .fold(f64::INFINITY, f64::min);
+        (closest - slack < keep).then_some(closest)
     }
 
     /// Where a vehicle last said it was, else where the mission says its spare waits.
@@ -2111,7 +2177,12 @@ impl Shore {
             }
             false
         };
-        let success = vehicles.iter().all(done);
+        // Lanes a takeover had to leave out were not mown.
+        let left_out = self
+            .slots
+            .values()
+            .any(|s| s.takeover.as_ref().is_some_and(|t| t.skipped_lanes > 0));
+        let success = vehicles.iter().all(done) && !left_out;
         Summary {
             mission: self.mission.id.clone(),
             t_s: self.now_s,

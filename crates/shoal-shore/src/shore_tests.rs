@@ -1403,9 +1403,14 @@ impl Harness {
     }
 }
 
-/// The spare mission under way: both surveyors acked, every vehicle reporting; returns the
-/// harness, the epoch and τ in the middle of auv2's second lane.
-fn spare_mission_under_way() -> (Harness, f64, f64) {
+/// The spare mission under way until τ = `lane_end_s[lane] - before_end_s` of auv2's path:
+/// both surveyors acked and reporting (auv2 at `auv2_ne`, or without a position), the spare
+/// waiting; returns the harness, the epoch and that τ.
+fn spare_mission_under_way(
+    lane: usize,
+    before_end_s: f64,
+    auv2_ne: Option<[f64; 2]>,
+) -> (Harness, f64, f64) {
     let mut h = Harness::new(SPARE_MISSION);
     let mut out = h.alive("spare1", true, 0.0);
     out.extend(h.alive("auv1", true, 0.0));
@@ -1417,61 +1422,75 @@ fn spare_mission_under_way() -> (Harness, f64, f64) {
     for (v, seq, _) in &q {
         h.ack(v.as_str(), *seq, Ok(()), 0.1);
     }
-    let ends = h
-        .shore
-        .mission()
-        .vehicle(&v("auv2"))
-        .unwrap()
-        .survey
-        .as_ref()
-        .unwrap()
-        .lane_end_s
-        .clone();
+    let ends = lane_ends(&h, "auv2");
     assert_eq!(ends.len(), 2);
-    let tau = 0.5 * (ends[0] + ends[1]);
+    let tau = ends[lane] - before_end_s;
     let mut t = epoch;
     while t < epoch + tau {
         h.state_at("auv1", AgentMode::Tracking, [0.0, -1.5, 1.5], t);
-        h.state_at("auv2", AgentMode::Tracking, [0.0, 0.5, 1.5], t);
+        match auv2_ne {
+            Some([n, e]) => h.state_at("auv2", AgentMode::Tracking, [n, e, 1.5], t),
+            None => h.state("auv2", AgentMode::Tracking, 1.5, t),
+        };
         h.state_at("spare1", AgentMode::Idle, [-5.0, 3.4, 0.5], t);
         t += 0.2;
     }
     (h, epoch, tau)
 }
 
-#[test]
-fn a_spare_takes_over_the_lanes_a_lost_vehicle_had_not_finished() {
-    let (mut h, epoch, tau) = spare_mission_under_way();
-    let t_lost = epoch + tau;
-    let out = h.alive("auv2", false, t_lost);
-    let r = find(&out, |w| matches!(w, What::TakenOver { .. })).expect("taken over");
-    assert_eq!(r.vehicle.as_ref().map(|v| v.as_str()), Some("auv2"));
+fn lane_ends(h: &Harness, vehicle: &str) -> Vec<f64> {
+    let m = h.shore.mission();
+    m.vehicle(&v(vehicle))
+        .unwrap()
+        .survey
+        .as_ref()
+        .unwrap()
+        .lane_end_s
+        .clone()
+}
+
+fn taken_over(out: &[Action]) -> (&Report, &VehicleId, usize, usize, usize, f64) {
+    let r = find(out, |w| matches!(w, What::TakenOver { .. })).expect("taken over");
     let What::TakenOver {
         by,
         first_lane,
         lanes,
+        skipped_lanes,
         start_epoch_s,
     } = &r.what
     else {
         unreachable!()
     };
+    (r, by, *first_lane, *lanes, *skipped_lanes, *start_epoch_s)
+}
+
+#[test]
+fn a_spare_takes_over_the_lanes_a_lost_vehicle_had_not_finished() {
+    // auv2, no position known, lost 5 s before the end of its second lane: the spare mows
+    // that lane again, whole.
+    let (mut h, epoch, tau) = spare_mission_under_way(1, 5.0, None);
+    let t_lost = epoch + tau;
+    let out = h.alive("auv2", false, t_lost);
+    let (r, by, first_lane, lanes, skipped, start_epoch_s) = taken_over(&out);
+    assert_eq!(r.vehicle.as_ref().map(|v| v.as_str()), Some("auv2"));
     assert_eq!(
-        (by.as_str(), *first_lane, *lanes),
-        ("spare1", 1, 1),
+        (by.as_str(), first_lane, lanes, skipped),
+        ("spare1", 1, 1, 0),
         "{}",
         r.detail
     );
-    assert!(*start_epoch_s >= t_lost + 3.0 - 1e-9, "{}", r.detail);
+    assert_eq!(r.level, Level::Warn);
+    assert!(start_epoch_s >= t_lost + 3.0 - 1e-9, "{}", r.detail);
     let q = queries(&out);
     assert_eq!(q.len(), 1);
     let (spare, seq, a) = &q[0];
     assert_eq!(spare.as_str(), "spare1");
-    assert_eq!(a.start_epoch_s, *start_epoch_s);
+    assert_eq!(a.start_epoch_s, start_epoch_s);
     // From where the spare said it was, to auv2's second lane (east 1.5 m) and along it.
     let refs = shoal_agent::path::to_reference_set(&a.axes).unwrap();
     let p0 = refs.sample(0.0);
     assert!((p0.axes[0].value + 5.0).abs() < 1e-6 && (p0.axes[1].value - 3.4).abs() < 1e-6);
-    let lane = h
+    let part = h
         .shore
         .mission()
         .vehicle(&v("spare1"))
@@ -1479,7 +1498,7 @@ fn a_spare_takes_over_the_lanes_a_lost_vehicle_had_not_finished() {
         .survey
         .clone()
         .unwrap();
-    assert_eq!(lane.lanes.cross_m, [1.5]);
+    assert_eq!(part.lanes.cross_m, [1.5]);
     let end = refs.sample(a.duration_s);
     assert!(
         (end.axes[1].value - 1.5).abs() < 1e-6,
@@ -1492,7 +1511,6 @@ fn a_spare_takes_over_the_lanes_a_lost_vehicle_had_not_finished() {
     let t_end = a.start_epoch_s + a.duration_s;
     h.state_at("auv1", AgentMode::Done, [4.0, -0.5, 1.5], t_end - 1.0);
     // auv2 comes back meanwhile: its lanes are the spare's now, so it is told to surface.
-    h.boots.insert("auv2".into(), 1);
     let out = h.alive("auv2", true, t_end - 0.5);
     assert!(
         find(
@@ -1526,8 +1544,45 @@ fn a_spare_takes_over_the_lanes_a_lost_vehicle_had_not_finished() {
 }
 
 #[test]
+fn the_spare_keeps_clear_of_where_the_lost_vehicle_was_last_seen() {
+    // auv2 lost in the middle of its first lane (east 0.5 m), seen there: that lane passes
+    // through where it holds and surfaces, so the spare mows only the second (1 m away, more
+    // than both hulls and the safety distance: 0.9 m); the first stays undone.
+    // Half a 5 m lane at 0.25 m/s before its end.
+    let half_lane_s = 0.5 * 5.0 / 0.25;
+    let (mut h, epoch, tau) = spare_mission_under_way(0, half_lane_s, Some([0.0, 0.5]));
+    let out = h.alive("auv2", false, epoch + tau);
+    let (r, by, first_lane, lanes, skipped, _) = taken_over(&out);
+    assert_eq!(
+        (by.as_str(), first_lane, lanes, skipped),
+        ("spare1", 1, 1, 1),
+        "{}",
+        r.detail
+    );
+    assert_eq!(r.level, Level::Alarm);
+    assert!(
+        r.detail.contains("1 lane(s) from lane 0 left undone"),
+        "{}",
+        r.detail
+    );
+    assert!(
+        r.detail
+            .contains("lane 0 passes 0.00 m from where auv2 was last seen"),
+        "{}",
+        r.detail
+    );
+    let (_, seq, a) = queries(&out).remove(0);
+    h.ack("spare1", seq, Ok(()), epoch + tau + 0.2);
+    let t_end = a.start_epoch_s + a.duration_s;
+    h.state_at("auv1", AgentMode::Done, [4.0, -0.5, 1.5], t_end - 1.0);
+    let out = h.state_at("spare1", AgentMode::Done, [4.0, 1.5, 1.5], t_end);
+    let s = summary(&out).expect("ended");
+    assert!(!s.success, "a lane was left undone: {s:?}");
+}
+
+#[test]
 fn without_a_free_spare_the_lanes_stay_undone_and_the_operator_is_told() {
-    let (mut h, epoch, tau) = spare_mission_under_way();
+    let (mut h, epoch, tau) = spare_mission_under_way(1, 5.0, None);
     // The spare is gone first: nobody can take over.
     h.alive("spare1", false, epoch + tau - 1.0);
     let out = h.alive("auv2", false, epoch + tau);
@@ -1541,17 +1596,8 @@ fn without_a_free_spare_the_lanes_stay_undone_and_the_operator_is_told() {
     );
     assert!(queries(&out).is_empty());
     // A vehicle lost after its last lane leaves nothing to take over.
-    let (mut h, epoch, _) = spare_mission_under_way();
-    let ends = h
-        .shore
-        .mission()
-        .vehicle(&v("auv1"))
-        .unwrap()
-        .survey
-        .as_ref()
-        .unwrap()
-        .lane_end_s
-        .clone();
+    let (mut h, epoch, _) = spare_mission_under_way(1, 5.0, None);
+    let ends = lane_ends(&h, "auv1");
     let out = h.alive("auv1", false, epoch + ends[1] + 0.5);
     let r = find(&out, |w| matches!(w, What::TakeoverImpossible)).expect("reported");
     assert!(
@@ -1563,7 +1609,7 @@ fn without_a_free_spare_the_lanes_stay_undone_and_the_operator_is_told() {
 
 #[test]
 fn a_resumed_shore_plans_the_same_takeover_again() {
-    let (mut h, epoch, tau) = spare_mission_under_way();
+    let (mut h, epoch, tau) = spare_mission_under_way(0, 10.0, Some([0.0, 0.5]));
     let out = h.alive("auv2", false, epoch + tau);
     let (_, seq, sent) = queries(&out).remove(0);
     let out = h.ack("spare1", seq, Ok(()), epoch + tau + 0.3);
@@ -1574,6 +1620,7 @@ fn a_resumed_shore_plans_the_same_takeover_again() {
         .find(|j| j.vehicle.as_str() == "spare1")
         .unwrap();
     assert_eq!(jv.takeover.as_ref().map(|t| t.of.as_str()), Some("auv2"));
+    assert_eq!(jv.takeover.as_ref().unwrap().skipped_lanes, 1);
     let r = resumed(SPARE_MISSION, &journal, &h);
     let before = h.shore.mission().vehicle(&v("spare1")).unwrap();
     let after = r

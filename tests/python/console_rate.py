@@ -36,7 +36,10 @@ requestAnimationFrame after each frame) is wrapped the same way. In the window i
   browser got it), and click-to-next-frame = until the next requestAnimationFrame callback
   (when a reaction could be painted).
 
-With RATE_RAW=FILE, every timing the page collected is also written to FILE (JSON).
+With RATE_PAGE_JS=FILE, the page runs FILE instead of its own console.js (the served one is
+blocked through CDP, FILE run as an inline script when the DOM is parsed): to
+compare two versions of the page's script on one binary, e.g. `git show
+HEAD~1:crates/shoal-console/assets/console.js > /tmp/old.js`. With RATE_RAW=FILE, every timing the page collected is also written to FILE (JSON).
 
 Prints one JSON object on stdout; exits 0, or explains on stderr and exits 1. Every wait is
 bounded.
@@ -150,6 +153,21 @@ def quantiles(xs):
             "max_ms": round(s[-1], 3), "mean_ms": round(sum(s) / len(s), 3)}
 
 
+def substitute_page_js(d, path):
+    """Runs the page script in `path` instead of the served console.js: the served one is
+    blocked and `path` runs as an inline classic script appended to the body once the DOM is
+    parsed, as the page's own script at the end of the body would."""
+    with open(path) as f:
+        code = f.read()
+    d.execute_cdp_cmd("Page.setBypassCSP", {"enabled": True})  # for the inline script
+    d.execute_cdp_cmd("Network.enable", {})
+    d.execute_cdp_cmd("Network.setBlockedURLs", {"urls": ["*/console.js*"]})
+    d.execute_cdp_cmd("Page.addScriptToEvaluateOnNewDocument", {
+        "source": "document.addEventListener('DOMContentLoaded', () => {"
+                  " const el = document.createElement('script'); el.textContent = %s;"
+                  " document.body.appendChild(el); });" % json.dumps(code)})
+
+
 def metrics(d):
     """The renderer's cumulative main-thread times, s (CDP Performance.getMetrics)."""
     got = d.execute_cdp_cmd("Performance.getMetrics", {})["metrics"]
@@ -178,6 +196,8 @@ def main():
     d = browser()
     try:
         d.execute_cdp_cmd("Page.addScriptToEvaluateOnNewDocument", {"source": INJECT})
+        if os.environ.get("RATE_PAGE_JS"):
+            substitute_page_js(d, os.environ["RATE_PAGE_JS"])
         d.execute_cdp_cmd("Performance.enable", {})
         d.get(url)
         try:

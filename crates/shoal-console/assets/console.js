@@ -425,10 +425,45 @@ function drawPlan() {
 }
 
 /// Time series of every vehicle: `lines` pick columns of the series (x `scale`), `down`: the
-/// value axis grows downwards (depth). A vertical line at `now`.
+/// value axis grows downwards (depth). A vertical line at `now`. In a replay the series are the
+/// whole recording and do not change: they are drawn once into an offscreen canvas (again when
+/// the size or the info changes) and each frame copies it and draws the cursor (docs/console.md,
+/// "Rate with 32 vehicles").
+const seriesCache = new Map();  // canvas id -> { key, info, image, X }
+
 function drawSeries(id, range, lines, down, unit, scale, now) {
+  const replay = S.info && S.info.mode === "replay";
+  if (!replay) {
+    const { g, w, h } = canvas(id);
+    const X = plotSeries(g, w, h, range, lines, down, unit, scale);
+    cursor(g, X, h, range, now);
+    return;
+  }
+  const c = $(id);
+  const dpr = window.devicePixelRatio || 1;
+  const key = `${c.clientWidth}x${c.clientHeight}@${dpr} ${range[0]} ${range[1]}`;
+  let cached = seriesCache.get(id);
+  if (!cached || cached.key !== key || cached.info !== S.info) {
+    const image = document.createElement("canvas");
+    image.width = Math.round(c.clientWidth * dpr);
+    image.height = Math.round(c.clientHeight * dpr);
+    const g = image.getContext("2d");
+    g.setTransform(dpr, 0, 0, dpr, 0, 0);
+    g.font = "11px 'DejaVu Sans', sans-serif";
+    const X = plotSeries(g, c.clientWidth, c.clientHeight, range, lines, down, unit, scale);
+    cached = { key, info: S.info, image, X };
+    seriesCache.set(id, cached);
+  }
   const { g, w, h } = canvas(id);
-  const m = { l: 44, r: 8, t: 8, b: 18 };
+  g.drawImage(cached.image, 0, 0, w, h);
+  cursor(g, cached.X, h, range, now);
+}
+
+const SERIES_MARGIN = { l: 44, r: 8, t: 8, b: 18 };
+
+/// The frame, the value axis and every vehicle's lines; the time → x mapping.
+function plotSeries(g, w, h, range, lines, down, unit, scale) {
+  const m = SERIES_MARGIN;
   let lo = Infinity, hi = -Infinity;
   for (const points of S.series.values()) {
     for (const p of points) {
@@ -474,10 +509,14 @@ function drawSeries(id, range, lines, down, unit, scale, now) {
   }
   g.setLineDash([]);
   g.globalAlpha = 1;
-  if (now !== null && now >= range[0] && now <= range[1]) {
-    g.strokeStyle = "#d8e1ea";
-    g.beginPath(); g.moveTo(X(now), m.t); g.lineTo(X(now), h - m.b); g.stroke();
-  }
+  return X;
+}
+
+/// The vertical line at `now`.
+function cursor(g, X, h, range, now) {
+  if (now === null || now < range[0] || now > range[1]) return;
+  g.strokeStyle = "#d8e1ea";
+  g.beginPath(); g.moveTo(X(now), SERIES_MARGIN.t); g.lineTo(X(now), h - SERIES_MARGIN.b); g.stroke();
 }
 
 // ---------------------------------------------------------------------------------------------

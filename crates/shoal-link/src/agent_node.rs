@@ -639,7 +639,8 @@ impl Core {
 
     fn publish(&mut self, transitions: &[FailsafeTransition]) -> Result<(), LinkError> {
         for t in transitions {
-            tracing::info!(
+            // A warning: the log of a vehicle that held, surfaced or stopped says so by default.
+            tracing::warn!(
                 "{}: failsafe {:?} -> {:?} ({:?}): {}",
                 self.config.vehicle,
                 t.from,

@@ -13,6 +13,8 @@
 //!   network namespaces.
 //! - [`shore_restart`]: a SIGKILLed shore started again resumes from its journal.
 //! - [`faults`]: a router restart, a vehicle cut off and an agent frozen, survived by the fleet.
+//! - [`fleet_scenarios`]: the scenarios of `scenarios/fleet/` (a survey, crossing paths with
+//!   and without deconfliction, a dead thruster, a depth-sensor dropout, a cross current).
 //! - [`watchdog`]: a killed agent's vehicle stops thrusting (the tank's command watchdog).
 //! - [`mavlink`]: the agent on ArduSub over MAVLink: a pymavlink stand-in, and a BlueROV2 in
 //!   the tank behind a simulated ArduSub.
@@ -24,6 +26,7 @@ mod support;
 mod console;
 mod faults;
 mod fleet;
+mod fleet_scenarios;
 mod gains_cli;
 mod mavlink;
 mod plan_cli;

@@ -7,7 +7,9 @@ measurement, not a test: it prints numbers and asserts nothing about them.
 
 URL: the console's URL with its token (`shoal shore --console ...` or `shoal replay FILE.mcap
 --console ...` print it); VEHICLES: how many rows to wait for before measuring; SECONDS: how
-long to measure, after a 3 s warm-up; CLICKS: clicks on vehicle rows spread over the window
+long to measure, after a warm-up (3 s, or RATE_WARMUP_S: the live page keeps the last
+6000 points of each vehicle's series, about 11 minutes at the shore's rate, so a long warm-up
+measures a page that has been open long); CLICKS: clicks on vehicle rows spread over the window
 (default 20). For example, a 32-vehicle recording at 1x (docs/console.md, "Rate with 32
 vehicles"):
 
@@ -57,7 +59,7 @@ from selenium.webdriver.common.by import By
 from selenium.webdriver.support.ui import WebDriverWait
 
 WAIT_S = 90
-WARMUP_S = 3.0
+WARMUP_S = float(os.environ.get("RATE_WARMUP_S", "3"))
 
 # Runs before the page's script: wraps every WebSocket's onmessage handler with a timer.
 INJECT = r"""

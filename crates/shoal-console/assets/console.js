@@ -466,8 +466,8 @@ function plotSeries(g, w, h, range, lines, down, unit, scale) {
   const m = SERIES_MARGIN;
   let lo = Infinity, hi = -Infinity;
   for (const points of S.series.values()) {
-    for (const p of points) {
-      if (p[0] < range[0] || p[0] > range[1]) continue;
+    for (let i = firstAt(points, range[0]); i < points.length && points[i][0] <= range[1]; i++) {
+      const p = points[i];
       for (const l of lines) {
         const v = p[l.index];
         if (v === null || v === undefined) continue;
@@ -497,9 +497,10 @@ function plotSeries(g, w, h, range, lines, down, unit, scale) {
       g.setLineDash(l.dashed ? [4, 3] : []);
       g.beginPath();
       let pen = false;
-      for (const p of points) {
+      for (let i = firstAt(points, range[0]); i < points.length && points[i][0] <= range[1]; i++) {
+        const p = points[i];
         const val = p[l.index];
-        if (p[0] < range[0] || p[0] > range[1] || val === null || val === undefined) { pen = false; continue; }
+        if (val === null || val === undefined) { pen = false; continue; }
         const x = X(p[0]), y = Y(val * scale);
         if (pen) g.lineTo(x, y); else g.moveTo(x, y);
         pen = true;
@@ -510,6 +511,18 @@ function plotSeries(g, w, h, range, lines, down, unit, scale) {
   g.setLineDash([]);
   g.globalAlpha = 1;
   return X;
+}
+
+/// The index of the first point at or after `t`: a series is in time order, and the live
+/// ones keep 6000 points per vehicle for a one-minute window (scanning them all made a draw
+/// 4 times longer after 12 minutes with 32 vehicles).
+function firstAt(points, t) {
+  let lo = 0, hi = points.length;
+  while (lo < hi) {
+    const mid = (lo + hi) >> 1;
+    if (points[mid][0] < t) lo = mid + 1; else hi = mid;
+  }
+  return lo;
 }
 
 /// The vertical line at `now`.

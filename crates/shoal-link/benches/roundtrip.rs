@@ -19,6 +19,7 @@ use std::time::Duration;
 use criterion::{Criterion, criterion_group, criterion_main};
 use shoal_link::session;
 use tokio::sync::Notify;
+use zenoh::key_expr::KeyExpr;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::{Session, Wait};
@@ -34,6 +35,7 @@ struct Fleet {
     clients: Vec<Session>,
     pings: Vec<Publisher<'static>>,
     answers: Arc<(AtomicUsize, Notify)>,
+    _pong_keys: Vec<KeyExpr<'static>>,
     _pongs: Subscriber<()>,
     _echoes: Vec<Subscriber<()>>,
 }
@@ -51,6 +53,17 @@ async fn fleet(n: usize) -> Fleet {
     let (router, port) = session::open_loopback_router()
         .await
         .expect("open a router");
+    // The answers' keys declared on the router, as `TankServer` declares the thrust keys its
+    // wildcard subscriber receives (`shoal_link::declare_keys`).
+    let mut pong_keys = Vec::new();
+    for i in 0..n {
+        pong_keys.push(
+            router
+                .declare_keyexpr(format!("bench/{i}/pong"))
+                .await
+                .expect("declare a key expression"),
+        );
+    }
     let answers = Arc::new((AtomicUsize::new(0), Notify::new()));
     let a = answers.clone();
     let pongs = router
@@ -96,6 +109,7 @@ async fn fleet(n: usize) -> Fleet {
         clients,
         pings,
         answers,
+        _pong_keys: pong_keys,
         _pongs: pongs,
         _echoes: echoes,
     };

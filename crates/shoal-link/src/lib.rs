@@ -29,5 +29,5 @@ pub mod typed;
 pub use agent_node::{AgentNode, NodeConfig, NodeReport, Stop};
 pub use error::LinkError;
 pub use lockstep::{Pace, Received, TankLink, TankOptions, TankServer, TankStats, World};
-pub use typed::{Outbox, Qos, key_and_payload, wait_alive};
+pub use typed::{Outbox, Qos, declare_keys, fleet_stream_keys, key_and_payload, wait_alive};
 pub use zenoh;

@@ -37,11 +37,12 @@ use shoal_msgs::{
 use tokio::sync::Notify;
 use zenoh::Session;
 use zenoh::handlers::FifoChannelHandler;
+use zenoh::key_expr::KeyExpr;
 use zenoh::pubsub::Subscriber;
 use zenoh::sample::Sample;
 
 use crate::error::LinkError;
-use crate::typed::{Outbox, Qos, wait_alive};
+use crate::typed::{Outbox, Qos, declare_keys, wait_alive};
 
 /// A command as the tank received it.
 #[derive(Debug, Clone, PartialEq)]
@@ -227,6 +228,8 @@ pub struct TankServer {
     clock: Outbox<Clock>,
     collector: Arc<(Mutex<Collector>, Notify)>,
     _thrust: Subscriber<()>,
+    /// Each vehicle's thrust key, declared: the subscriber is a wildcard ([`declare_keys`]).
+    _thrust_keys: Vec<KeyExpr<'static>>,
     options: TankOptions,
 }
 
@@ -260,6 +263,13 @@ impl TankServer {
             }),
             Notify::new(),
         ));
+        let thrust_keys = declare_keys(
+            session,
+            vehicles
+                .iter()
+                .map(|v| Key::tank(fleet, v, TankTopic::Thrust)),
+        )
+        .await?;
         let pattern = keys::every_tank_vehicle(fleet, TankTopic::Thrust);
         let c = collector.clone();
         let thrust = session
@@ -287,6 +297,7 @@ impl TankServer {
             clock,
             collector,
             _thrust: thrust,
+            _thrust_keys: thrust_keys,
             options,
         })
     }

@@ -5,9 +5,13 @@ use std::collections::BTreeSet;
 use std::marker::PhantomData;
 use std::time::Duration;
 
-use shoal_msgs::{Header, Key, Message, NodeId, Sequencer, encode_into};
+use shoal_msgs::{
+    FleetId, Header, Key, Message, NodeId, Sequencer, TankTopic, VehicleId, VehicleTopic,
+    encode_into,
+};
 use zenoh::bytes::{Encoding, ZBytes};
 use zenoh::handlers::FifoChannelHandler;
+use zenoh::key_expr::KeyExpr;
 use zenoh::matching::{MatchingListener, MatchingStatus};
 use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
@@ -172,6 +176,47 @@ impl<M: Message> Outbox<M> {
             )),
         }
     }
+}
+
+/// Declares `keys` on `session` (`Session::declare_keyexpr`) and returns them (keep them for
+/// as long as the session receives on them). A session that receives through a wildcard
+/// subscriber (a shore on `shoal/<fleet>/**`, the tank on `shoal/<fleet>/tank/*/thrust`) has no
+/// resource for the concrete key of a sample unless it declared one: Zenoh then matches the key
+/// against every subscription and routes it afresh, for every sample; a declared key has its
+/// subscribers and routes cached (zenoh 1.10.2; docs/performance.md, "Lockstep over Zenoh").
+pub async fn declare_keys(
+    session: &Session,
+    keys: impl IntoIterator<Item = Key>,
+) -> Result<Vec<KeyExpr<'static>>, LinkError> {
+    let mut declared = Vec::new();
+    for key in keys {
+        let key = key.to_string();
+        let k = session
+            .declare_keyexpr(key.clone())
+            .await
+            .map_err(|e| LinkError::zenoh(format!("declaring the key expression `{key}`"), e))?;
+        declared.push(k);
+    }
+    Ok(declared)
+}
+
+/// The keys a whole-fleet subscriber (the shore) receives on at the lockstep rate: each
+/// vehicle's tank link (sensors, thrust), state, telemetry and failsafe transitions, and the
+/// fleet clock. For [`declare_keys`].
+pub fn fleet_stream_keys(fleet: &FleetId, vehicles: &[VehicleId]) -> Vec<Key> {
+    let mut keys = vec![Key::clock(fleet)];
+    for v in vehicles {
+        keys.extend([TankTopic::Sensors, TankTopic::Thrust].map(|t| Key::tank(fleet, v, t)));
+        keys.extend(
+            [
+                VehicleTopic::State,
+                VehicleTopic::Telemetry,
+                VehicleTopic::Failsafe,
+            ]
+            .map(|t| Key::vehicle(fleet, v, t)),
+        );
+    }
+    keys
 }
 
 /// The key and payload bytes of a received sample.

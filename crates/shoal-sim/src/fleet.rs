@@ -7,7 +7,10 @@ use std::time::{Duration, Instant};
 
 use shoal_agent::Timing;
 use shoal_link::session::{self, CLOSE_TIMEOUT, OPEN_TIMEOUT};
-use shoal_link::{AgentNode, NodeConfig, NodeReport, TankOptions, TankServer, TankStats};
+use shoal_link::{
+    AgentNode, NodeConfig, NodeReport, TankOptions, TankServer, TankStats, declare_keys,
+    fleet_stream_keys,
+};
 use shoal_msgs::{Ack, FleetId, Freshness, Key, NodeId, Sequencer, VehicleTopic, decode, encode};
 use shoal_scenario::runner::Run;
 use shoal_scenario::{Lane, Scenario};
@@ -162,6 +165,9 @@ pub async fn run_in_process(
     // The shore: discovers the agents and assigns each its scenario path, starting at t = 0;
     // the tank's first tick waits for every acknowledgement.
     let shore_session = session::open(session::loopback_client(port)?, OPEN_TIMEOUT).await?;
+    // The shore subscribes to the whole fleet: the keys it receives every tick, declared, are
+    // routed through cached routes (shoal_link::declare_keys).
+    let _shore_keys = declare_keys(&shore_session, fleet_stream_keys(&fleet, world.ids())).await?;
     let (report_tx, mut reports) = tokio::sync::mpsc::unbounded_channel::<Report>();
     let shore = {
         let mut options = NodeOptions::new(shore_record.to_path_buf());

@@ -273,3 +273,34 @@ fn a_bad_file_names_file_line_and_field() {
     );
     assert!(out.stdout.is_empty());
 }
+
+#[test]
+fn a_spare_is_listed_apart_without_a_path() {
+    let out = shoal(&["plan", "scenarios/fleet/spare/mission.toml", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let p = plan_json(&out);
+    let ids: Vec<&str> = p["vehicles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(ids, ["rov1", "rov2"]);
+    let spares = p["spares"].as_array().unwrap();
+    assert_eq!(spares.len(), 1);
+    assert_eq!(spares[0]["id"], "rov3");
+    assert_eq!(
+        spares[0]["start_ned_m"],
+        serde_json::json!([-1.25, 4.0, 0.5])
+    );
+    let text = shoal(&["plan", "scenarios/fleet/spare/mission.toml"]);
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(
+        text.contains("rov3         spare: waits at (-1.25, 4, 0.5) m"),
+        "{text}"
+    );
+}

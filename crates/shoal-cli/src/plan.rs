@@ -83,6 +83,14 @@ struct VehicleOut<'a> {
 }
 
 #[derive(Serialize)]
+struct SpareOut<'a> {
+    id: &'a str,
+    /// Where it waits (the mission file's `start_ned_m`), m.
+    start_ned_m: Option<[f64; 3]>,
+    hull_radius_m: f64,
+}
+
+#[derive(Serialize)]
 struct DeconflictionOut<'a> {
     strategy: Strategy,
     safety_distance_m: f64,
@@ -103,6 +111,8 @@ struct PlanOut<'a> {
     /// When the last path ends, s after the common start epoch.
     end_s: f64,
     vehicles: Vec<VehicleOut<'a>>,
+    /// Vehicles that wait to take over a lost vehicle's lanes.
+    spares: Vec<SpareOut<'a>>,
     deconfliction: DeconflictionOut<'a>,
     pairs: &'a [Separation],
     conflicts: &'a [Conflict],
@@ -187,6 +197,15 @@ pub fn run(args: &PlanArgs) -> CommandResult {
         accepted,
         end_s: vehicles.iter().map(|v| v.end_s).fold(0.0, f64::max),
         vehicles,
+        spares: m
+            .spares
+            .iter()
+            .map(|s| SpareOut {
+                id: s.id.as_str(),
+                start_ned_m: s.start().ned_m,
+                hull_radius_m: s.hull_radius_m(),
+            })
+            .collect(),
         deconfliction: DeconflictionOut {
             strategy: settings.strategy,
             safety_distance_m: settings.safety_distance_m,
@@ -275,6 +294,16 @@ fn print_text(w: &mut impl Write, p: &PlanOut) -> std::io::Result<()> {
             v.hull_radius_m,
             v.knots,
             opt(v.origin.deviation_m, 4),
+        )?;
+    }
+    for s in &p.spares {
+        let at = s.start_ned_m.map_or("where it is".to_owned(), |[n, e, d]| {
+            format!("at ({n}, {e}, {d}) m")
+        });
+        writeln!(
+            w,
+            "{:<12} spare: waits {at} (hull {:.2} m) to take over a lost vehicle's lanes",
+            s.id, s.hull_radius_m
         )?;
     }
     writeln!(

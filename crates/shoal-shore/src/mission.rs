@@ -400,6 +400,10 @@ impl Spare {
     pub fn start(&self) -> Start {
         self.side.start
     }
+
+    pub fn hull_radius_m(&self) -> f64 {
+        self.side.hull_radius_m
+    }
 }
 
 /// A spare's path: the rest of a lost vehicle's lanes.

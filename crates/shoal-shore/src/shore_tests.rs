@@ -1666,3 +1666,38 @@ fn spares_are_checked_where_the_file_says_so() {
     assert_eq!(m.spares.len(), 1);
     assert_eq!(m.spares[0].start().ned_m, Some([-5.0, 3.5, 0.5]));
 }
+
+/// scenarios/fleet/spare as its system test runs it (tests/fleet_spare.rs), here without a
+/// fleet: rov2 lost on its approach, every vehicle where it starts; the takeover is clear.
+#[test]
+fn the_spare_scenario_gives_both_lanes_to_the_spare() {
+    let m = Mission::load("../../scenarios/fleet/spare/mission.toml").unwrap();
+    let mut h = Harness {
+        shore: Shore::new(m),
+        seq: Default::default(),
+        boots: Default::default(),
+    };
+    let mut out = h.alive("rov1", true, 0.0);
+    out.extend(h.alive("rov2", true, 0.0));
+    out.extend(h.alive("rov3", true, 0.0));
+    let q = queries(&out);
+    let epoch = q[0].2.start_epoch_s;
+    for (v, seq, _) in &q {
+        h.ack(v.as_str(), *seq, Ok(()), 0.1);
+    }
+    let mut t = 0.2;
+    while t < epoch + 2.0 {
+        h.state_at("rov1", AgentMode::Tracking, [-2.75, -2.25, 0.5], t);
+        h.state_at("rov2", AgentMode::Tracking, [-2.75, 0.75, 0.5], t);
+        h.state_at("rov3", AgentMode::Idle, [-1.25, 4.0, 0.6], t);
+        t += 0.2;
+    }
+    let out = h.alive("rov2", false, t);
+    let (r, by, first_lane, lanes, skipped, _) = taken_over(&out);
+    assert_eq!(
+        (by.as_str(), first_lane, lanes, skipped),
+        ("rov3", 0, 2, 0),
+        "{}",
+        r.detail
+    );
+}

@@ -3,6 +3,8 @@
 //! and interop with independent Python peers.
 //!
 //! - [`fleet`]: tank, four agents and a shore as separate processes.
+//! - [`fleet_spare`]: one vehicle's shore link cut alone: it holds and surfaces; a spare
+//!   takes over its lanes.
 //! - [`python_interop`]: a Python eclipse-zenoh client follows and commands a fleet.
 //! - [`console`]: the shore's web console in headless Chromium: hold a vehicle, replay.
 //! - [`zenoh_transport`]: `--transport zenoh` and separate processes against `--transport direct`.
@@ -27,6 +29,7 @@ mod console;
 mod faults;
 mod fleet;
 mod fleet_scenarios;
+mod fleet_spare;
 mod gains_cli;
 mod mavlink;
 mod plan_cli;

@@ -21,8 +21,9 @@ const WALL: Duration = Duration::from_secs(300);
 const STARTUP: Duration = Duration::from_secs(60);
 
 /// One scenario at a time: a real-time agent whose timer is starved skips control ticks, and
-/// more than 3 skipped in 20 is its deadline failsafe (surfacing). Two of these fleets beside
-/// each other on two loaded cores did that once in six runs (BBSC, cross-current).
+/// more than 3 skipped in 20 is its deadline failsafe (surfacing). Measured on two loaded
+/// cores: a BBSC agent surfaced for `deadline_misses` once, and with two of these fleets side
+/// by side one vehicle ended in a failsafe.
 static ONE_SCENARIO: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
 
 /// One scenario's processes and what they said.
@@ -42,7 +43,8 @@ struct Fleet {
 async fn start(name: &str, mission: &str, vehicles: &[(&str, &str)]) -> Fleet {
     let one = ONE_SCENARIO.lock().await;
     let started = Instant::now();
-    let dir = scratch(&format!("fleet-scenario-{name}"));
+    let stem = mission.trim_end_matches(".toml");
+    let dir = scratch(&format!("fleet-scenario-{name}-{stem}"));
     let router = Router::open().await;
     let client = client_config(&dir, "client", router.port);
     let at = |f: &str| format!("scenarios/fleet/{name}/{f}");

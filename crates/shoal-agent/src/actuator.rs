@@ -5,10 +5,13 @@
 //!
 //! The rule, per tracked axis, over a sliding window of `actuator_window_s`: the axis was
 //! saturated in at least `actuator_saturated_fraction` of the control steps, and its |e| grew
-//! over the window by at least the axis's minimum (`actuator_min_error_m` / `_rad`). A vehicle
-//! that chatters at saturation around a steady error (the BlueROV2 with the spiral scenario's
-//! GSTA gains in yaw at rest, docs/missions.md) is not losing; one whose thrusters cannot hold
-//! it is. Saturation alone is normal (LIRMIA III saturates heave at the crests of the
+//! over the window by at least the axis's minimum (`actuator_min_error_m` / `_rad`): the mean
+//! |e| of the window's last quarter exceeds that of its first quarter by that much. A vehicle
+//! that chatters at saturation around a steady error is not losing; one whose thrusters cannot
+//! hold it is. Means, not two samples: the BlueROV2 on the spiral scenario's GSTA gains chatters
+//! in yaw at the limit from the exact start pose, its |e| going from 0 to 0.10–0.12 rad in its
+//! first seconds and staying there (docs/missions.md, "Fleet scenarios"); compared sample to
+//! sample that was a growth of 0.1 rad, and every such vehicle was flagged at its start. Saturation alone is normal (LIRMIA III saturates heave at the crests of the
 //! paper's depth sine, up to a third of the run: `shoal run scenarios/paper/depth-sine.toml`,
 //! column `sat (s)`); saturation that lasts and does not win is not. The defaults (5 s, 90 %,
 //! 0.1 m, 0.1 rad) are ten times the paper's 0.5 s hand push, and a growth of twice the paper's
@@ -93,6 +96,13 @@ impl ActuatorMonitor {
             return None; // not a whole window yet
         }
         let n = self.window.len() - 1; // the steps within (start, t_s]
+        let quarter = config.actuator_window_s / 4.0;
+        let mean = |i: usize, from: f64, to: f64| {
+            let (sum, k) = (self.window.iter().skip(1))
+                .filter(|s| s.t_s > from && s.t_s <= to)
+                .fold((0.0, 0usize), |(sum, k), s| (sum + s.abs_error[i], k + 1));
+            (k > 0).then(|| sum / k as f64)
+        };
         for axis in Axis::ALL {
             let i = axis.index();
             if !tracked[i] {
@@ -110,19 +120,20 @@ impl ActuatorMonitor {
                 config.actuator_min_error_m
             };
             let fraction = sat as f64 / n as f64;
-            if fraction >= config.actuator_saturated_fraction
-                && abs_error[i] - first.abs_error[i] >= min_error
-            {
+            let (Some(early), Some(late)) =
+                (mean(i, start, start + quarter), mean(i, t_s - quarter, t_s))
+            else {
+                continue;
+            };
+            if fraction >= config.actuator_saturated_fraction && late - early >= min_error {
                 let unit = axis.unit();
                 let fault = ActuatorFault {
                     axis,
                     since_s: t_s,
                     detail: format!(
-                        "{axis}: saturated in {:.0} % of the last {} s while |e| grew from {:.3} to {:.3} {unit} (by {min_error} {unit} or more)",
+                        "{axis}: saturated in {:.0} % of the last {} s while its mean |e| grew from {early:.3} to {late:.3} {unit} (first and last quarter; by {min_error} {unit} or more)",
                         100.0 * fraction,
                         config.actuator_window_s,
-                        first.abs_error[i],
-                        abs_error[i],
                     ),
                 };
                 self.fault = Some(fault.clone());
@@ -192,6 +203,11 @@ mod tests {
         // Saturated around a steady error (chatter at the limit), however large.
         let mut m = ActuatorMonitor::default();
         assert!(run(&mut m, 0.0, 30.0, |_| true, |_| 0.5).is_none());
+        // Chatter at the limit from the exact start: |e| rises from 0 to a 0.12 rad limit cycle
+        // in 1.5 s and oscillates there (the GSTA BlueROV2 in yaw at rest).
+        let mut m = ActuatorMonitor::default();
+        let cycle = |t: f64| (t / 1.5).min(1.0) * 0.06 * (1.0 + (7.0 * t).sin());
+        assert!(run(&mut m, 0.0, 30.0, |_| true, cycle).is_none());
         // Saturated and growing, but by less than the minimum per window.
         let mut m = ActuatorMonitor::default();
         assert!(run(&mut m, 0.0, 30.0, |_| true, |t| 0.05 + 0.01 * t).is_none());

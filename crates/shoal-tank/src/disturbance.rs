@@ -5,6 +5,9 @@
 //! over that substep. Several may overlap: wrenches, extra buoyancy and currents add up, damping
 //! scales multiply.
 //!
+//! A sensor that goes silent for a while is not a disturbance of the water but of the sensor:
+//! its channel's `outage` window ([`crate::sensors`]).
+//!
 //! ```toml
 //! [[disturbances]]
 //! kind = "wrench"            # the paper's τ_pert, or a push "by hand"

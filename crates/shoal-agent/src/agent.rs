@@ -63,6 +63,9 @@ pub struct Agent {
     actuator: ActuatorMonitor,
     /// The tracked axes saturated in the last step.
     saturated_axes: Vec<shoal_msgs::Axis>,
+    /// At the surface, hold the pose it surfaced at instead of stopping the thrusters
+    /// ([`Agent::hold_at_surface`]).
+    hold_at_surface: bool,
 }
 
 impl Agent {
@@ -92,7 +95,18 @@ impl Agent {
             last: None,
             actuator: ActuatorMonitor::default(),
             saturated_axes: Vec::new(),
+            hold_at_surface: false,
         })
+    }
+
+    /// Once `surfaced`, hold `surface_depth_m` (and the heading, and x-y where controlled, it
+    /// surfaced with) instead of stopping the thrusters: for a vehicle heavier than water, which sinks back
+    /// with its thrusters stopped ([`crate::setup::AgentSetup::agent`] sets it from the model:
+    /// the BlueROV2 Heavy's is 0.98 N heavy and sank back from the surface at 2.6 cm/s in the
+    /// tank). `stopped` always stops them.
+    pub fn hold_at_surface(mut self, hold: bool) -> Self {
+        self.hold_at_surface = hold;
+        self
     }
 
     fn advance(&mut self, now_s: f64) {
@@ -378,6 +392,17 @@ impl Agent {
             axes: std::array::from_fn(|i| RefSample::hold(p[i])),
         };
         match self.directive {
+            Directive::ThrustersZero
+                if self.hold_at_surface && self.failsafe.mode() == FailsafeMode::Surfaced =>
+            {
+                // At the depth that counts as surfaced (the pose it surfaced with may be an
+                // estimate that lags the ascent), its heading and x-y.
+                let surface = self.failsafe.config().surface_depth_m;
+                self.since.pose.or(pose).map(|mut p| {
+                    p[axis::Z] = surface;
+                    hold(level(p))
+                })
+            }
             Directive::ThrustersZero => None,
             Directive::Path => match &self.mission {
                 Some(m) => Some(m.targets(t_s)),

@@ -309,12 +309,16 @@ impl AgentSetup {
     }
 
     /// The agent core at `now_s`, nothing assigned yet.
+    /// A vehicle heavier than water holds itself at the surface once surfaced
+    /// ([`Agent::hold_at_surface`]).
     pub fn agent(&self, now_s: f64) -> Result<Agent, Error> {
-        Agent::new(
+        let heavy = self.vehicle.weight_n() > self.vehicle.buoyancy_n();
+        Ok(Agent::new(
             self.stack_from(now_s)?,
             self.failsafe.clone(),
             self.mission.clone(),
             now_s,
-        )
+        )?
+        .hold_at_surface(heavy))
     }
 }

@@ -227,6 +227,49 @@ fn the_depth_limit_makes_it_surface_along_a_ramp() {
 }
 
 #[test]
+fn a_vehicle_heavier_than_water_holds_itself_at_the_surface() {
+    // The same surfacing with `hold_at_surface` (set from the model for a heavy vehicle): at
+    // the surface it keeps pushing up against its own weight, where a stopped one would sink.
+    let mut a = agent(FailsafeConfig {
+        max_depth_m: 3.0,
+        on_depth_limit: Response::Surface,
+        ascent_rate_m_s: 0.25,
+        ..FailsafeConfig::default()
+    })
+    .hold_at_surface(true);
+    run(&mut a, 0, 2, 2.0);
+    run(&mut a, 2, 1, 3.2);
+    let tr = run(&mut a, 3, 1, 0.2);
+    assert!(tr.iter().any(|t| t.to == FailsafeMode::Surfaced), "{tr:?}");
+    // It sinks slowly (1 cm a tick) past 0.45 m: the hold of surface_depth_m (0.3 m, the
+    // default) pushes it back up.
+    let mut z = 0.0;
+    for k in 4..30 {
+        let t = k as f64 * 0.18;
+        let depth = 0.2 + 0.01 * (k - 4) as f64;
+        a.on_sample(&sample(k, t, depth, 1.0), t);
+        z = a.control(k, t).output.wrench_body[2];
+    }
+    assert!(z < 0.0, "{z}");
+    // `stopped` stops the thrusters all the same.
+    let (ack, _) = a.on_command(
+        Ok(env(
+            1,
+            5.5,
+            Command {
+                command: CommandKind::Abort,
+            },
+        )),
+        5.5,
+    );
+    assert!(ack.accepted);
+    assert_eq!(
+        a.control(31, 31.0 * 0.18).command.actuation,
+        Actuation::ThrustN(vec![0.0; 4])
+    );
+}
+
+#[test]
 fn operator_hold_and_refusals() {
     let mut a = agent(FailsafeConfig::default());
     run(&mut a, 0, 2, 1.5);

@@ -1768,8 +1768,8 @@ impl Shore {
             .filter(|id| !self.slots.contains_key(id) && self.present(id))
             .collect();
         // Where the lost vehicle was last seen: its failsafe holds it there, then takes it up
-        // (and a vehicle heavier than water sinks back once its thrusters stop), so the spare
-        // keeps clear of that column, leaving out a lane that passes through it.
+        // (and one whose agent died sinks there if heavier than water), so the spare keeps
+        // clear of that column, leaving out a lane that passes through it.
         let off = self.mission.deconfliction.strategy == crate::deconflict::Strategy::Off;
         let column = self
             .registry

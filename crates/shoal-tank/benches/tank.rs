@@ -23,8 +23,10 @@
 //! | 64 | 5.7 ms (174×) | 12.2 ms (82×) | 21 ms (47×) |
 //!
 //! In free motion about two thirds of the time is `shoal_dynamics::rk4_step` (≈ 0.4 µs per
-//! vehicle and substep: 4 matrix-free model evaluations); the 1000× goal for 16 vehicles is
-//! not met reliably on this machine (705× in paired runs, 1120× in one quiet phase).
+//! vehicle and substep: 4 matrix-free model evaluations). The table is an older measurement;
+//! since the tank fills each vehicle's substep plan in place, free motion with 16 vehicles
+//! runs at 658–677 µs per simulated second (1480–1520×, load 1.0–1.6, 2026-12-18;
+//! docs/performance.md has the current figures).
 
 use std::hint::black_box;
 

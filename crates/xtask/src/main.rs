@@ -130,8 +130,24 @@ fn test() -> Result<(), String> {
         &["test", "--workspace", "--all-targets", "--no-run"],
         &lint,
     )?;
-    run_env("cargo", &["test", "--workspace", "--no-fail-fast"], &lint)
+    // Everything but the real-time fleet rehearsals, on as many threads as cores; then those,
+    // all at once and alone: each is a minute or more of wall time with little CPU (a real-time
+    // tank, agents at 20 Hz, a shore), and beside the CPU-bound lockstep tests their agents
+    // would miss control deadlines. The same binaries both times: nothing is built again.
+    let mut rest = vec!["test", "--workspace", "--no-fail-fast", "--"];
+    for m in REAL_TIME_FLEETS {
+        rest.extend(["--skip", m]);
+    }
+    let first = run_env("cargo", &rest, &lint);
+    let mut fleets = vec!["test", "--workspace", "--test", "system", "--no-fail-fast", "--"];
+    fleets.extend(REAL_TIME_FLEETS);
+    fleets.extend(["--test-threads", "16"]);
+    let second = run_env("cargo", &fleets, &lint);
+    first.and(second)
 }
+
+/// The system tests' modules of real-time fleet rehearsals (tests/main.rs).
+const REAL_TIME_FLEETS: &[&str] = &["fleet_scenarios::", "fleet_spare::"];
 
 /// The clippy-driver of the active toolchain.
 fn clippy_driver() -> Result<String, String> {

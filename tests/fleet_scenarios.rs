@@ -167,6 +167,24 @@ impl Fleet {
     }
 
     async fn close(self, name: &str) {
+        let planned_t = self
+            .reports("mission_planned", None)
+            .first()
+            .and_then(|r| r["t_s"].as_f64())
+            .unwrap_or(f64::NAN);
+        let alarms: Vec<String> = self
+            .reports("actuator_fault", None)
+            .iter()
+            .map(|r| {
+                format!(
+                    "{} {:.2} s after the plan: {}",
+                    r["vehicle"],
+                    r["t_s"].as_f64().unwrap_or(f64::NAN) - planned_t,
+                    r["detail"]
+                )
+            })
+            .collect();
+        eprintln!("{name}: actuator faults flagged {alarms:?}");
         drop(self.agents);
         drop(self.tank);
         self.router.close().await;
@@ -321,9 +339,9 @@ async fn crossing_paths_with_deconfliction_off_collide_and_the_tank_reports_it()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "misses (scenarios/fleet/README.md): every BlueROV2 on these GSTA gains raises the \
-            yaw actuator_fault at its start, 6-7 s after the plan, before the thruster dies, so \
-            both surface; the dead vertical thruster itself is made up for without saturating"]
+#[ignore = "misses (scenarios/fleet/README.md): the dead vertical thruster is made up for by the \
+            other seven; rov1 was flagged in 1 of 2 runs, on yaw, as healthy GSTA BlueROV2 are \
+            in about a third of runs, so a pass does not show the thruster's fault"]
 async fn a_dead_thruster_is_flagged_and_the_vehicle_surfaces() {
     let vehicles = [("rov1", "agent.toml"), ("rov2", "agent.toml")];
     let mut f = start("dead-thruster", "mission.toml", &vehicles).await;

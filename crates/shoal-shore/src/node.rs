@@ -3,7 +3,9 @@
 //!
 //! Keys (see `shoal_msgs::keys` and `docs/protocol.md`):
 //! - subscriber on `shoal/<fleet>/**`: every sample of the fleet, recorded to MCAP and given to
-//!   the core (state, telemetry, failsafe transitions; the clock sets fleet time);
+//!   the core (state, telemetry, failsafe transitions; the clock sets fleet time); without
+//!   [`NodeOptions::tank_link`], on `shoal/<fleet>/*/*` and `shoal/<fleet>/clock` instead: not
+//!   the tank's sensor samples and thrust commands;
 //! - liveliness subscriber (with history) on `shoal/<fleet>/*/alive`: discovery and loss;
 //! - queries on `shoal/<fleet>/<vehicle>/path` with a `path_assignment` payload, replies
 //!   recorded and given to the core;
@@ -77,6 +79,12 @@ pub struct NodeOptions {
     /// wait for the clock. `Some(0.0)`: a lockstep tank that does not tick before every path is
     /// acknowledged (`shoal run --transport zenoh`), so the shore must plan at t = 0.
     pub initial_fleet_t_s: Option<f64>,
+    /// Also receive (and record) the tank link, `shoal/<fleet>/tank/**`: every sensor sample
+    /// and thrust command of a simulated fleet. On for `shoal shore`; `shoal run --transport
+    /// zenoh` turns it off (its `--out` files hold every sample): in lockstep that copy of
+    /// each tick's traffic to the shore halved the fleet's ticks per second
+    /// (docs/performance.md, "Lockstep over Zenoh").
+    pub tank_link: bool,
 }
 
 impl NodeOptions {
@@ -89,6 +97,7 @@ impl NodeOptions {
             tick: Duration::from_millis(20),
             flush: Duration::from_secs(1),
             initial_fleet_t_s: None,
+            tank_link: true,
         }
     }
 }
@@ -309,19 +318,27 @@ pub async fn run_controlled(
     shore.recording(record.clone());
 
     let (tx, mut rx) = mpsc::unbounded_channel::<Item>();
-    let all = whole_fleet(&fleet);
-    let t = tx.clone();
-    let _samples = session
-        .declare_subscriber(all.clone())
-        .callback(move |s| {
-            let _ = t.send(Item::Sample {
-                key: s.key_expr().as_str().to_owned(),
-                payload: s.payload().to_bytes().into_owned(),
-                wall_ns: wall_ns(),
-            });
-        })
-        .await
-        .map_err(|e| link(&format!("subscribing to `{all}`"), e))?;
+    let keys = if options.tank_link {
+        vec![whole_fleet(&fleet)]
+    } else {
+        vec![format!("shoal/{fleet}/*/*"), Key::clock(&fleet).to_string()]
+    };
+    let mut _samples = Vec::new();
+    for key in keys {
+        let t = tx.clone();
+        let sub = session
+            .declare_subscriber(key.clone())
+            .callback(move |s| {
+                let _ = t.send(Item::Sample {
+                    key: s.key_expr().as_str().to_owned(),
+                    payload: s.payload().to_bytes().into_owned(),
+                    wall_ns: wall_ns(),
+                });
+            })
+            .await
+            .map_err(|e| link(&format!("subscribing to `{key}`"), e))?;
+        _samples.push(sub);
+    }
     let alive_key = shore.liveliness_key();
     let t = tx.clone();
     let _alive = session

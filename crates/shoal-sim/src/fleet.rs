@@ -165,13 +165,19 @@ pub async fn run_in_process(
     // The shore: discovers the agents and assigns each its scenario path, starting at t = 0;
     // the tank's first tick waits for every acknowledgement.
     let shore_session = session::open(session::loopback_client(port)?, OPEN_TIMEOUT).await?;
-    // The shore subscribes to the whole fleet: the keys it receives every tick, declared, are
-    // routed through cached routes (shoal_link::declare_keys).
-    let _shore_keys = declare_keys(&shore_session, fleet_stream_keys(&fleet, world.ids())).await?;
+    // The shore subscribes to the vehicles' keys and the clock, not the tank link (its samples
+    // are in this run's own output): the keys it receives every tick, declared, are routed
+    // through cached routes (shoal_link::declare_keys).
+    let shore_keys: Vec<Key> = fleet_stream_keys(&fleet, world.ids())
+        .into_iter()
+        .filter(|k| !matches!(k, Key::Tank { .. }))
+        .collect();
+    let _shore_keys = declare_keys(&shore_session, shore_keys).await?;
     let (report_tx, mut reports) = tokio::sync::mpsc::unbounded_channel::<Report>();
     let shore = {
         let mut options = NodeOptions::new(shore_record.to_path_buf());
         options.initial_fleet_t_s = Some(0.0);
+        options.tank_link = false;
         let session = shore_session.clone();
         let mut stop = stop_rx.clone();
         tokio::spawn(async move {

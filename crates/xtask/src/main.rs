@@ -139,7 +139,14 @@ fn test() -> Result<(), String> {
         rest.extend(["--skip", m]);
     }
     let first = run_env("cargo", &rest, &lint);
-    let mut fleets = vec!["test", "--workspace", "--test", "system", "--no-fail-fast", "--"];
+    let mut fleets = vec![
+        "test",
+        "--workspace",
+        "--test",
+        "system",
+        "--no-fail-fast",
+        "--",
+    ];
     fleets.extend(REAL_TIME_FLEETS);
     fleets.extend(["--test-threads", "16"]);
     let second = run_env("cargo", &fleets, &lint);

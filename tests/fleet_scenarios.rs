@@ -20,15 +20,8 @@ use shoal_link::wait_alive;
 const WALL: Duration = Duration::from_secs(300);
 const STARTUP: Duration = Duration::from_secs(60);
 
-/// One scenario at a time: a real-time agent whose timer is starved skips control ticks, and
-/// more than 3 skipped in 20 is its deadline failsafe (surfacing). Measured on two loaded
-/// cores: a BBSC agent surfaced for `deadline_misses` once, and with two of these fleets side
-/// by side one vehicle ended in a failsafe.
-static ONE_SCENARIO: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
-
 /// One scenario's processes and what they said.
 struct Fleet {
-    _one: tokio::sync::MutexGuard<'static, ()>,
     router: Router,
     shore: Proc,
     tank: Proc,
@@ -41,7 +34,6 @@ struct Fleet {
 /// its token), the tank on `tank.toml` in real time, one agent per `(vehicle, agent file)`;
 /// returns once every agent's token is up.
 async fn start(name: &str, mission: &str, vehicles: &[(&str, &str)]) -> Fleet {
-    let one = ONE_SCENARIO.lock().await;
     let started = Instant::now();
     let stem = mission.trim_end_matches(".toml");
     let dir = scratch(&format!("fleet-scenario-{name}-{stem}"));
@@ -121,7 +113,6 @@ async fn start(name: &str, mission: &str, vehicles: &[(&str, &str)]) -> Fleet {
         panic!("{e}\n{}\n{}", tank.tail(), tails.join("\n"));
     }
     Fleet {
-        _one: one,
         router,
         shore,
         tank,

@@ -132,8 +132,13 @@ async fn start(name: &str, vehicles: &[&str], cut: &str) -> Fleet {
 }
 
 impl Fleet {
-    /// The shore's next `event` report about `vehicle`.
+    /// The shore's `event` report about `vehicle`: the first one read so far, else the next.
     fn wait_report(&mut self, event: &str, vehicle: &str) -> Value {
+        if let Some(r) =
+            (self.reports.iter()).find(|r| r["event"] == event && r["vehicle"] == vehicle)
+        {
+            return r.clone();
+        }
         let what = format!("the shore's `{event}` report of {vehicle}");
         self.shore
             .wait_json_logged(&mut self.reports, &what, WALL, |v| {
@@ -149,13 +154,7 @@ impl Fleet {
                     v["event"] == "mission_planned"
                 });
         for v in vehicles {
-            if !self
-                .reports
-                .iter()
-                .any(|r| r["event"] == "acked" && r["vehicle"] == *v)
-            {
-                self.wait_report("acked", v);
-            }
+            self.wait_report("acked", v);
         }
         planned["start_epoch_s"].as_f64().unwrap()
     }

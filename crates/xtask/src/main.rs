@@ -130,10 +130,10 @@ fn test() -> Result<(), String> {
         &["test", "--workspace", "--all-targets", "--no-run"],
         &lint,
     )?;
-    // Everything but the real-time fleet rehearsals, on as many threads as cores; then those,
-    // all at once and alone: each is a minute or more of wall time with little CPU (a real-time
-    // tank, agents at 20 Hz, a shore), and beside the CPU-bound lockstep tests their agents
-    // would miss control deadlines. The same binaries both times: nothing is built again.
+    // Everything but the real-time fleets, on as many threads as cores; then those, all at
+    // once and alone: each is a minute or more of wall time with little CPU (a real-time tank,
+    // agents at 20 Hz, a shore), and beside the CPU-bound lockstep tests their agents would
+    // miss control deadlines. The same binaries both times: nothing is built again.
     let mut rest = vec!["test", "--workspace", "--no-fail-fast", "--"];
     for m in REAL_TIME_FLEETS {
         rest.extend(["--skip", m]);
@@ -153,8 +153,14 @@ fn test() -> Result<(), String> {
     first.and(second)
 }
 
-/// The system tests' modules of real-time fleet rehearsals (tests/main.rs).
-const REAL_TIME_FLEETS: &[&str] = &["fleet_scenarios::", "fleet_spare::"];
+/// The system tests that run fleets in real time, a minute or more each (tests/main.rs): the
+/// fleet rehearsals, the shore restart, the fleet across network namespaces.
+const REAL_TIME_FLEETS: &[&str] = &[
+    "fleet_scenarios::",
+    "fleet_spare::",
+    "shore_restart::",
+    "security::a_fleet_across_network_namespaces",
+];
 
 /// The clippy-driver of the active toolchain.
 fn clippy_driver() -> Result<String, String> {

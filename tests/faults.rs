@@ -489,8 +489,12 @@ async fn a_frozen_agent_is_lost_within_two_seconds_of_fleet_time_the_fleet_goes_
     eprintln!(
         "sigstop: last auv2 state t = {last_state_t} s, received at t = {received_t} s, lost at t = {lost_t} s ({silent:.3} s of fleet time, ticks of {dt} s)"
     );
+    // The recording's publish times are whole nanoseconds: `received_t` is the shore's
+    // arrival time rounded to 1 ns (a clean clone saw 12.6 - 10.8 = 1.7999999999999990 where
+    // the shore's own 12.6 - 10.799999999999999 > 1.8).
+    let ns = 1e-9;
     assert!(
-        silent > LOST_AFTER_S && silent <= LOST_AFTER_S + dt + 1e-6 && silent <= 2.0,
+        silent > LOST_AFTER_S - ns && silent <= LOST_AFTER_S + dt + 1e-6 && silent <= 2.0,
         "lost {silent} s after its last state arrived: {lost}"
     );
     assert!(

@@ -88,6 +88,7 @@ fn every_paper_scenario_is_bit_identical_over_zenoh() {
 /// deadline, and the summary is bit-identical to the direct run's.
 #[test]
 fn a_32_vehicle_fleet_over_zenoh_completes_as_it_does_directly() {
+    let _one = crate::support::ONE_HEAVY_TEST.blocking_lock();
     let f = root().join("scenarios/bench/lockstep-32.toml");
     let f = f.to_str().unwrap();
     let direct = summary(&shoal(&["run", f, "--json"]), f);

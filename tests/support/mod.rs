@@ -159,6 +159,12 @@ pub fn client_config(dir: &Path, name: &str, port: u16) -> PathBuf {
     path
 }
 
+/// Tests that load both cores for long (a fleet of processes whose timing they judge, the
+/// 32-vehicle run) take this, one at a time (`ONE_HEAVY_TEST.lock().await`, or
+/// `.blocking_lock()` outside a runtime): beside each other, a fleet's shore or a thawed agent
+/// is starved for seconds, past what the test is about.
+pub static ONE_HEAVY_TEST: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 /// A child process: stdout as lines on a channel (and kept), stderr in a log file. Killed and
 /// reaped when dropped.
 pub struct Proc {

@@ -44,6 +44,11 @@ pub struct TankArgs {
     /// Lockstep deadline per tick, ms
     #[arg(long, value_name = "MS", default_value_t = 30_000)]
     pub deadline_ms: u64,
+    /// Lockstep: how far fleet time may run ahead of a live shore's newest heartbeat, s (a shore
+    /// starved of CPU is waited for, not left behind for its agents to call lost); 0 = never
+    /// wait for the shore
+    #[arg(long, value_name = "S", default_value_t = shoal_link::lockstep::DEFAULT_SHORE_LEAD_S)]
+    pub shore_lead_s: f64,
     /// How long to wait for every agent to come up, s
     #[arg(long, value_name = "S", default_value_t = 60)]
     pub startup_timeout_s: u64,
@@ -123,6 +128,13 @@ pub fn run(args: &TankArgs) -> CommandResult {
         },
         deadline: Duration::from_millis(args.deadline_ms),
         startup_timeout: Duration::from_secs(args.startup_timeout_s),
+        shore_lead_s: match args.shore_lead_s {
+            0.0 => None,
+            s if s.is_finite() && s > 0.0 => Some(s),
+            s => {
+                return Err(format!("--shore-lead-s must be a finite number >= 0, got {s}").into());
+            }
+        },
     };
     let run = Run::world(&scenario, args.seed)?.with_trace(false);
     let rt = tokio::runtime::Builder::new_multi_thread()
@@ -235,13 +247,15 @@ pub fn run(args: &TankArgs) -> CommandResult {
         drop(server);
         session::close(session, CLOSE_TIMEOUT).await;
         eprintln!(
-            "shoal tank: {} ticks in {:.2} s ({:.0} ticks/s), {} missed deadlines, {} late, {} refused; latency p50 {} µs, p99 {} µs",
+            "shoal tank: {} ticks in {:.2} s ({:.0} ticks/s), {} missed deadlines, {} late, {} refused, {} waits for the shore ({} to the deadline); latency p50 {} µs, p99 {} µs",
             stats.ticks,
             stats.wall_s,
             stats.ticks_per_s(),
             stats.missed_deadlines,
             stats.late_commands,
             stats.refused,
+            stats.shore_waits,
+            stats.shore_wait_timeouts,
             stats.latency_quantile_us(0.5).unwrap_or(0),
             stats.latency_quantile_us(0.99).unwrap_or(0)
         );

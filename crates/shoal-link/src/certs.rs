@@ -405,13 +405,21 @@ fn rules_of(node: &str, fleet: &FleetId) -> Vec<Rule> {
                     "declare_liveliness_subscriber",
                     "liveliness_query",
                 ],
-                vec![format!("{f}/tank/*/thrust"), format!("{f}/*/alive")],
+                vec![
+                    format!("{f}/tank/*/thrust"),
+                    format!("{f}/*/alive"),
+                    format!("{f}/shore/heartbeat"),
+                ],
             ),
             rule(
                 "hears",
                 &["egress"],
                 &["put", "liveliness_token", "reply"],
-                vec![format!("{f}/tank/*/thrust"), format!("{f}/*/alive")],
+                vec![
+                    format!("{f}/tank/*/thrust"),
+                    format!("{f}/*/alive"),
+                    format!("{f}/shore/heartbeat"),
+                ],
             ),
             declarations,
         ],

@@ -21,6 +21,17 @@
 //! [`ControlReport`] attached. [`crate::AgentNode::declare_on_tank`] does the same in the
 //! samples' callback, without a [`TankLink`].
 //!
+//! **The shore in the loop.** A shore is not a lockstep participant (it answers no tick), yet
+//! it stamps its heartbeats with fleet time and agents judge the link by them: a lockstep
+//! tank that runs ten times faster than the wall clock would leave a shore starved of CPU for
+//! a moment seconds of fleet time behind, and every agent would hold for a lost link that
+//! was only slow. So, in lockstep and while the shore's liveliness token is up, the tank does
+//! not step further than [`TankOptions::shore_lead_s`] ahead of the newest shore heartbeat it
+//! heard (waiting at most the deadline, then stepping anyway and counting it). A shore's token
+//! appearing counts as a heartbeat on that tick (a shore heartbeats on fleet time: it needs
+//! the clock to go on to send its next one), and a shore that is gone is not waited for, so
+//! nothing deadlocks on a start or a restart.
+//!
 //! Startup is synchronised on events, never on sleeps: the tank declares its subscriber and
 //! publishers, then waits (bounded) for every agent's liveliness token and for a subscriber on
 //! every `sensors` key; an agent waits for the tank's `thrust` subscriber before its first
@@ -31,15 +42,15 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
 use shoal_msgs::{
-    Clock, ClockGuard, ControlReport, FleetId, Inbox, Key, NodeId, SensorSample, TankTopic,
-    ThrustCommand, VehicleId, VehicleTopic, keys,
+    Clock, ClockGuard, ControlReport, FleetId, Heartbeat, Inbox, Key, NodeId, SensorSample,
+    ShoreTopic, TankTopic, ThrustCommand, VehicleId, VehicleTopic, decode, keys,
 };
 use tokio::sync::Notify;
 use zenoh::Session;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::key_expr::KeyExpr;
 use zenoh::pubsub::Subscriber;
-use zenoh::sample::Sample;
+use zenoh::sample::{Sample, SampleKind};
 
 use crate::error::LinkError;
 use crate::typed::{Outbox, Qos, declare_keys, wait_alive};
@@ -85,7 +96,15 @@ pub struct TankOptions {
     pub deadline: Duration,
     /// How long to wait for the agents at startup.
     pub startup_timeout: Duration,
+    /// Lockstep: how far fleet time may run ahead of the newest heartbeat of a live shore, s
+    /// (`None`: never wait for the shore). See the module docs.
+    pub shore_lead_s: Option<f64>,
 }
+
+/// The default [`TankOptions::shore_lead_s`], s: two shore heartbeat periods (0.5 s each by
+/// default), so an agent hears one at least every 1.5 s of fleet time — inside the shortest
+/// shore-link timeout the shipped agent files use (2 s; the default is 5 s).
+pub const DEFAULT_SHORE_LEAD_S: f64 = 1.0;
 
 impl TankOptions {
     /// Lockstep with deadlines so generous (30 s a tick) that no machine is slow enough to
@@ -95,6 +114,7 @@ impl TankOptions {
             pace: Pace::Lockstep,
             deadline: Duration::from_secs(30),
             startup_timeout: Duration::from_secs(30),
+            shore_lead_s: Some(DEFAULT_SHORE_LEAD_S),
         }
     }
 }
@@ -109,6 +129,10 @@ pub struct TankStats {
     pub late_commands: u64,
     /// Payloads refused (malformed, wrong sender, replayed, unknown vehicle, bad report).
     pub refused: u64,
+    /// Ticks on which the tank waited for a lagging shore ([`TankOptions::shore_lead_s`]).
+    pub shore_waits: u64,
+    /// Of those, the waits that ended at the deadline (the tank stepped on without it).
+    pub shore_wait_timeouts: u64,
     /// Sensor sample put → thrust command received, per command, µs.
     pub latency_us: Vec<u32>,
     pub wall_s: f64,
@@ -213,6 +237,40 @@ impl Collector {
     }
 }
 
+/// What the tank heard of the shore: whether its liveliness token is up, and the fleet time
+/// of its newest heartbeat — or of the tick on which its token appeared, which counts as one
+/// (a shore heartbeats on fleet time, so it needs the clock to go on before its next one).
+#[derive(Debug, Default)]
+struct ShoreWatch {
+    alive: bool,
+    heartbeat_t_s: f64,
+    /// The tank's time t_k (when a token appears).
+    tank_t_s: f64,
+}
+
+impl ShoreWatch {
+    /// Whether the tank may step to `t_s` without waiting for the shore.
+    fn keeps_up(&self, t_s: f64, lead_s: f64) -> bool {
+        !self.alive || t_s - self.heartbeat_t_s <= lead_s
+    }
+
+    fn heartbeat(&mut self, sample: &Sample) {
+        let Ok(env) = decode::<Heartbeat>(&sample.payload().to_bytes()) else {
+            return;
+        };
+        if env.header.sender == NodeId::shore() && env.header.t_s.is_finite() {
+            self.heartbeat_t_s = self.heartbeat_t_s.max(env.header.t_s);
+        }
+    }
+
+    fn liveliness(&mut self, sample: &Sample) {
+        self.alive = sample.kind() == SampleKind::Put;
+        if self.alive {
+            self.heartbeat_t_s = self.tank_t_s;
+        }
+    }
+}
+
 /// A lock that a panicking holder did not leave unusable (the data are counters and slots,
 /// valid after any partial update).
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -228,6 +286,9 @@ pub struct TankServer {
     clock: Outbox<Clock>,
     collector: Arc<(Mutex<Collector>, Notify)>,
     _thrust: Subscriber<()>,
+    shore: Arc<(Mutex<ShoreWatch>, Notify)>,
+    _shore_heartbeat: Subscriber<()>,
+    _shore_alive: Subscriber<()>,
     /// Each vehicle's thrust key, declared: the subscriber is a wildcard ([`declare_keys`]).
     _thrust_keys: Vec<KeyExpr<'static>>,
     options: TankOptions,
@@ -289,6 +350,29 @@ impl TankServer {
         }
         let clock =
             Outbox::declare(session, &Key::clock(fleet), NodeId::tank(), Qos::Lockstep).await?;
+        let shore = Arc::new((Mutex::new(ShoreWatch::default()), Notify::new()));
+        let hb = Key::shore(fleet, ShoreTopic::Heartbeat).to_string();
+        let s = shore.clone();
+        let shore_heartbeat = session
+            .declare_subscriber(hb.clone())
+            .callback(move |sample| {
+                lock(&s.0).heartbeat(&sample);
+                s.1.notify_one();
+            })
+            .await
+            .map_err(|e| LinkError::zenoh(format!("subscribing to `{hb}`"), e))?;
+        let sa = Key::shore(fleet, ShoreTopic::Alive).to_string();
+        let s = shore.clone();
+        let shore_alive = session
+            .liveliness()
+            .declare_subscriber(sa.clone())
+            .history(true)
+            .callback(move |sample| {
+                lock(&s.0).liveliness(&sample);
+                s.1.notify_one();
+            })
+            .await
+            .map_err(|e| LinkError::zenoh(format!("liveliness subscriber on `{sa}`"), e))?;
         Ok(Self {
             session: session.clone(),
             fleet: fleet.clone(),
@@ -297,6 +381,9 @@ impl TankServer {
             clock,
             collector,
             _thrust: thrust,
+            shore,
+            _shore_heartbeat: shore_heartbeat,
+            _shore_alive: shore_alive,
             _thrust_keys: thrust_keys,
             options,
         })
@@ -304,6 +391,13 @@ impl TankServer {
 
     pub fn vehicles(&self) -> &[VehicleId] {
         &self.vehicles
+    }
+
+    /// The fleet time of the newest heartbeat heard from a live shore (its token's appearance
+    /// counts as one); `None` while no shore's token is up.
+    pub fn shore_heartbeat_s(&self) -> Option<f64> {
+        let w = lock(&self.shore.0);
+        w.alive.then_some(w.heartbeat_t_s)
     }
 
     /// Waits for every vehicle's liveliness token and for a subscriber on every `sensors` key,
@@ -333,6 +427,31 @@ impl TankServer {
         std::mem::replace(&mut c.got, vec![None; n])
     }
 
+    /// Lockstep: before stepping to `t_s`, waits (at most the deadline) until a live shore's
+    /// newest heartbeat is no more than `lead_s` behind it.
+    async fn wait_for_shore(&self, t_s: f64, lead_s: f64, stats: &mut TankStats) {
+        let (watch, heard) = &*self.shore;
+        {
+            let mut w = lock(watch);
+            w.tank_t_s = t_s;
+            if w.keeps_up(t_s, lead_s) {
+                return;
+            }
+        }
+        stats.shore_waits += 1;
+        let deadline = tokio::time::Instant::now() + self.options.deadline;
+        // A stale wake-up (a permit of an earlier heartbeat) only means one more look.
+        while !lock(watch).keeps_up(t_s, lead_s) {
+            if tokio::time::timeout_at(deadline, heard.notified())
+                .await
+                .is_err()
+            {
+                stats.shore_wait_timeouts += 1;
+                return;
+            }
+        }
+    }
+
     /// Runs `world` to its end; `progress(tick)` after every tick.
     pub async fn run<W: World>(
         &mut self,
@@ -344,6 +463,12 @@ impl TankServer {
         let start = Instant::now();
         let period = Duration::from_secs_f64(world.period_s());
         let complete = &self.collector.1;
+        {
+            // A shore already up counts from the world's start.
+            let mut w = lock(&self.shore.0);
+            w.tank_t_s = world.time_s();
+            w.heartbeat_t_s = w.heartbeat_t_s.max(w.tank_t_s);
+        }
         while !world.is_done() {
             let (k, t) = (world.tick(), world.time_s());
             self.clock
@@ -405,6 +530,9 @@ impl TankServer {
             world.actuate(got).map_err(LinkError::World)?;
             stats.ticks += 1;
             progress(world.tick());
+            if let (Pace::Lockstep, Some(lead)) = (self.options.pace, self.options.shore_lead_s) {
+                self.wait_for_shore(world.time_s(), lead, &mut stats).await;
+            }
         }
         stats.wall_s = start.elapsed().as_secs_f64();
         let mut c = lock(&self.collector.0);

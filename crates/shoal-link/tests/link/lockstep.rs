@@ -190,3 +190,165 @@ async fn waiting_for_an_absent_agent_times_out_naming_it() {
     );
     close(tank, CLOSE_TIMEOUT).await;
 }
+
+/// A shore that heartbeats like `shoal shore` (at once, then every 0.5 s of the fleet time it
+/// reads from the clock) but slowly, as one starved of CPU: 100 ms of wall time before each
+/// heartbeat after the first. Until `gone_at_s`, then its token goes. `sent` holds the newest
+/// heartbeat time it put.
+async fn slow_shore(
+    session: zenoh::Session,
+    fleet: FleetId,
+    gone_at_s: f64,
+    sent: std::sync::Arc<std::sync::Mutex<Option<f64>>>,
+) {
+    use shoal_msgs::{Clock, Heartbeat, NodeId, Role, Sequencer, ShoreTopic, decode, encode};
+    let token = session
+        .liveliness()
+        .declare_token(Key::shore(&fleet, ShoreTopic::Alive).to_string())
+        .await
+        .unwrap();
+    let clock = session
+        .declare_subscriber(Key::clock(&fleet).to_string())
+        .await
+        .unwrap();
+    let key = Key::shore(&fleet, ShoreTopic::Heartbeat).to_string();
+    let mut seq = Sequencer::new(NodeId::shore());
+    let body = Heartbeat {
+        role: Role::Shore,
+        period_s: 0.5,
+    };
+    let mut last = 0.0;
+    session
+        .put(&key, encode(&seq.next(last), &body).unwrap())
+        .await
+        .unwrap();
+    *sent.lock().unwrap() = Some(last);
+    while let Ok(Ok(s)) = tokio::time::timeout(Duration::from_secs(60), clock.recv_async()).await {
+        let t = decode::<Clock>(&s.payload().to_bytes()).unwrap().body.t_s;
+        if t >= gone_at_s {
+            break;
+        }
+        if t - last < 0.5 - 1e-9 {
+            continue;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+        session
+            .put(&key, encode(&seq.next(t), &body).unwrap())
+            .await
+            .unwrap();
+        *sent.lock().unwrap() = Some(t);
+        last = t;
+    }
+    token.undeclare().await.unwrap();
+}
+
+/// [`Echo`] that also notes, at every tick, how far its time t_k is ahead of the newest
+/// heartbeat the shore had put by then.
+struct Paced {
+    echo: Echo,
+    sent: std::sync::Arc<std::sync::Mutex<Option<f64>>>,
+    ahead_s: Vec<(f64, Option<f64>)>,
+}
+
+impl World for Paced {
+    fn tick(&self) -> u64 {
+        self.echo.tick()
+    }
+    fn time_s(&self) -> f64 {
+        self.echo.time_s()
+    }
+    fn period_s(&self) -> f64 {
+        self.echo.period_s()
+    }
+    fn is_done(&self) -> bool {
+        self.echo.is_done()
+    }
+    fn sense(&mut self) -> Vec<SensorSample> {
+        let t = self.time_s();
+        let h = *self.sent.lock().unwrap();
+        self.ahead_s.push((t, h.map(|h| t - h)));
+        self.echo.sense()
+    }
+    fn actuate(&mut self, commands: Vec<Option<Received>>) -> Result<(), String> {
+        self.echo.actuate(commands)
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_lockstep_tank_waits_for_a_lagging_shore_and_not_for_a_gone_one() {
+    let fleet = FleetId::new("t4").unwrap();
+    let ids = [VehicleId::new("v0").unwrap()];
+    let (tank, port) = open_loopback_router().await.unwrap();
+    let agent = open(loopback_client(port).unwrap(), OPEN_TIMEOUT)
+        .await
+        .unwrap();
+    tokio::spawn(echo_agent(
+        agent.clone(),
+        fleet.clone(),
+        ids[0].clone(),
+        true,
+    ));
+    let shore = open(loopback_client(port).unwrap(), OPEN_TIMEOUT)
+        .await
+        .unwrap();
+    let sent = std::sync::Arc::new(std::sync::Mutex::new(None));
+    let lead_s = 1.0;
+    let gone_at_s = 3.0;
+    // The tank declares its shore watch before the shore exists: it hears the token appear.
+    let options = TankOptions {
+        shore_lead_s: Some(lead_s),
+        ..TankOptions::lockstep()
+    };
+    let mut server = TankServer::declare(&tank, &fleet, &ids, options)
+        .await
+        .unwrap();
+    server.wait_for_agents().await.unwrap();
+    let shore_task = tokio::spawn(slow_shore(
+        shore.clone(),
+        fleet.clone(),
+        gone_at_s,
+        sent.clone(),
+    ));
+    // The tank heard the shore's first heartbeat (fleet time 0) before its first tick.
+    let heard = tokio::time::Instant::now() + Duration::from_secs(10);
+    while server.shore_heartbeat_s() != Some(0.0) {
+        assert!(
+            tokio::time::Instant::now() < heard,
+            "no shore heartbeat heard"
+        );
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let mut world = Paced {
+        echo: Echo {
+            tick: 0,
+            n_ticks: 60,
+            n: 1,
+            log: Vec::new(),
+        },
+        sent: sent.clone(),
+        ahead_s: Vec::new(),
+    };
+    let stats = server.run(&mut world, |_| {}).await.unwrap();
+    assert_eq!(stats.ticks, 60);
+    // While the shore was up, the tank never ran more than the lead ahead of the heartbeats
+    // it had put (the tank hears one only after it is put), and waited for them to do so.
+    for &(t, ahead) in &world.ahead_s {
+        if t <= gone_at_s
+            && let Some(a) = ahead
+        {
+            assert!(a <= lead_s + 1e-9, "t = {t} s: {a} s ahead of the shore");
+        }
+    }
+    assert!(stats.shore_waits > 0, "{stats:?}");
+    // Once its token went, the tank stepped on without waiting to the deadline (30 s).
+    assert_eq!(stats.shore_wait_timeouts, 0, "{stats:?}");
+    assert!(
+        world.ahead_s.iter().any(|&(t, _)| t > gone_at_s + lead_s),
+        "the tank stopped at the gone shore"
+    );
+    shore_task.await.unwrap();
+    for s in [agent, shore] {
+        close(s, CLOSE_TIMEOUT).await;
+    }
+    close(tank, CLOSE_TIMEOUT).await;
+}

@@ -94,22 +94,36 @@ impl Harness {
         self.shore.handle(Event::Tick, t)
     }
 
+    /// A state at `depth_m`, without a position.
     fn state(&mut self, vehicle: &str, mode: AgentMode, depth_m: f64, t: f64) -> Vec<Action> {
+        self.state_with(vehicle, mode, None, depth_m, t)
+    }
+
+    /// A state at `depth_m`, at rest; with a position (north, east) if given.
+    fn state_with(
+        &mut self,
+        vehicle: &str,
+        mode: AgentMode,
+        north_east_m: Option<[f64; 2]>,
+        depth_m: f64,
+        t: f64,
+    ) -> Vec<Action> {
         let key = format!("shoal/lab/{vehicle}/state");
         let h = self.header(vehicle, &key, t);
+        let at_rest = north_east_m.map(|_| 0.0);
         let body = VehicleState {
             mode,
             pose: Pose {
-                north_m: None,
-                east_m: None,
+                north_m: north_east_m.map(|ne| ne[0]),
+                east_m: north_east_m.map(|ne| ne[1]),
                 depth_m,
                 roll_rad: 0.0,
                 pitch_rad: 0.0,
                 yaw_rad: 0.0,
             },
             pose_rate: PoseRate {
-                north_m_s: None,
-                east_m_s: None,
+                north_m_s: at_rest,
+                east_m_s: at_rest,
                 depth_m_s: Some(0.0),
                 roll_rad_s: None,
                 pitch_rad_s: None,
@@ -1377,29 +1391,7 @@ hull_radius_m = 0.3
 impl Harness {
     /// A state with a position (north, east, down).
     fn state_at(&mut self, vehicle: &str, mode: AgentMode, ned: [f64; 3], t: f64) -> Vec<Action> {
-        let key = format!("shoal/lab/{vehicle}/state");
-        let h = self.header(vehicle, &key, t);
-        let body = VehicleState {
-            mode,
-            pose: Pose {
-                north_m: Some(ned[0]),
-                east_m: Some(ned[1]),
-                depth_m: ned[2],
-                roll_rad: 0.0,
-                pitch_rad: 0.0,
-                yaw_rad: 0.0,
-            },
-            pose_rate: PoseRate {
-                north_m_s: Some(0.0),
-                east_m_s: Some(0.0),
-                depth_m_s: Some(0.0),
-                roll_rad_s: None,
-                pitch_rad_s: None,
-                yaw_rad_s: None,
-            },
-        };
-        let payload = encode(&h, &body).unwrap();
-        self.shore.handle(Event::Sample { key, payload }, t)
+        self.state_with(vehicle, mode, Some([ned[0], ned[1]]), ned[2], t)
     }
 }
 

@@ -10,117 +10,10 @@
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
 
-use crate::support::*;
+use crate::support::rehearsal::{Rehearsal, vehicle};
+use crate::support::repo;
 use serde_json::Value;
-use shoal_link::wait_alive;
-
-/// Bound of one scenario, wall clock (each is about a minute of real time).
-const WALL: Duration = Duration::from_secs(300);
-const STARTUP: Duration = Duration::from_secs(60);
-
-/// One scenario's processes and what they said.
-struct Fleet {
-    router: Router,
-    shore: Proc,
-    tank: Proc,
-    agents: Vec<Proc>,
-    reports: Vec<Value>,
-    started: Instant,
-}
-
-/// Starts the scenario in `scenarios/fleet/<name>/`: the shore on `mission` (waited for by
-/// its token), the tank on `tank.toml` in real time, one agent per `(vehicle, agent file)`;
-/// returns once every agent's token is up.
-async fn start(name: &str, mission: &str, vehicles: &[(&str, &str)]) -> Fleet {
-    let started = Instant::now();
-    let stem = mission.trim_end_matches(".toml");
-    let dir = scratch(&format!("fleet-scenario-{name}-{stem}"));
-    let router = Router::open().await;
-    let client = client_config(&dir, "client", router.port);
-    let at = |f: &str| format!("scenarios/fleet/{name}/{f}");
-    let record = dir.join("shore.mcap");
-    let shore = Proc::spawn(
-        "shore",
-        &dir,
-        &[
-            "shore",
-            "--mission",
-            &at(mission),
-            "--zenoh-config",
-            client.to_str().unwrap(),
-            "--record",
-            record.to_str().unwrap(),
-            "--clock",
-            "wall",
-            "--table-every",
-            "0",
-            "--json",
-        ],
-    );
-    let token = "shoal/lab/shore/alive".to_string();
-    wait_alive(
-        &router.session,
-        &token,
-        std::slice::from_ref(&token),
-        STARTUP,
-    )
-    .await
-    .unwrap_or_else(|e| panic!("{e}\n{}", shore.tail()));
-    let tank = Proc::spawn(
-        "tank",
-        &dir,
-        &[
-            "tank",
-            "--scenario",
-            &at("tank.toml"),
-            "--zenoh-config",
-            client.to_str().unwrap(),
-            "--fleet",
-            "lab",
-            "--no-assign-paths",
-            "--realtime",
-            "--startup-timeout-s",
-            "60",
-            "--json",
-        ],
-    );
-    let agents: Vec<Proc> = vehicles
-        .iter()
-        .map(|(v, file)| {
-            Proc::spawn(
-                v,
-                &dir,
-                &[
-                    "agent",
-                    "--vehicle",
-                    v,
-                    "--config",
-                    &at(file),
-                    "--zenoh-config",
-                    client.to_str().unwrap(),
-                ],
-            )
-        })
-        .collect();
-    let tokens: Vec<String> = vehicles
-        .iter()
-        .map(|(v, _)| format!("shoal/lab/{v}/alive"))
-        .collect();
-    if let Err(e) = wait_alive(&router.session, "shoal/lab/*/alive", &tokens, STARTUP).await {
-        let tails: Vec<String> = agents.iter().map(Proc::tail).collect();
-        panic!("{e}\n{}\n{}", tank.tail(), tails.join("\n"));
-    }
-    Fleet {
-        router,
-        shore,
-        tank,
-        agents,
-        reports: Vec::new(),
-        started,
-    }
-}
 
 /// What a run ended with.
 struct Outcome {
@@ -130,69 +23,14 @@ struct Outcome {
     tank: Value,
 }
 
-impl Fleet {
-    /// Waits for the shore's summary and exit, then for the tank's run summary (the tank runs
-    /// its scenario's `duration_s`) and exit.
-    fn finish(&mut self) -> Outcome {
-        let summary =
-            self.shore
-                .wait_json_logged(&mut self.reports, "the shore's summary", WALL, |v| {
-                    v["event"] == "summary"
-                });
-        self.shore.wait_exit(Duration::from_secs(30));
-        let tank = self.tank.wait_json("the tank's run summary", WALL, |v| {
-            v.get("collisions").is_some()
-        });
-        let status = self.tank.wait_exit(Duration::from_secs(30));
-        assert!(status.success(), "tank: {status}\n{}", self.tank.tail());
-        Outcome { summary, tank }
-    }
-
-    /// The shore's `event` reports about `vehicle` (any vehicle: `None`), in order.
-    fn reports(&self, event: &str, vehicle: Option<&str>) -> Vec<&Value> {
-        self.reports
-            .iter()
-            .filter(|r| r["event"] == event)
-            .filter(|r| vehicle.is_none_or(|v| r["vehicle"] == v))
-            .collect()
-    }
-
-    async fn close(self, name: &str) {
-        let planned_t = self
-            .reports("mission_planned", None)
-            .first()
-            .and_then(|r| r["t_s"].as_f64())
-            .unwrap_or(f64::NAN);
-        let alarms: Vec<String> = self
-            .reports("actuator_fault", None)
-            .iter()
-            .map(|r| {
-                format!(
-                    "{} {:.2} s after the plan: {}",
-                    r["vehicle"],
-                    r["t_s"].as_f64().unwrap_or(f64::NAN) - planned_t,
-                    r["detail"]
-                )
-            })
-            .collect();
-        eprintln!("{name}: actuator faults flagged {alarms:?}");
-        drop(self.agents);
-        drop(self.tank);
-        self.router.close().await;
-        eprintln!(
-            "{name}: wall time {:.1} s",
-            self.started.elapsed().as_secs_f64()
-        );
-    }
+/// Starts `scenarios/fleet/<name>/` on `mission`, no link cut.
+async fn start(name: &str, mission: &str, vehicles: &[(&str, &str)]) -> Rehearsal {
+    crate::support::rehearsal::start(name, mission, vehicles, None).await
 }
 
-fn vehicle<'a>(summary: &'a Value, v: &str) -> &'a Value {
-    summary["vehicles"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|s| s["vehicle"] == v)
-        .unwrap_or_else(|| panic!("{v} not in {summary}"))
+fn finish(f: &mut Rehearsal) -> Outcome {
+    let (summary, tank) = f.finish();
+    Outcome { summary, tank }
 }
 
 /// Per axis of `v`: (RMS, max |e|), m or rad, as the shore measured them after settling.
@@ -234,7 +72,7 @@ fn assert_completed(summary: &Value, vehicles: &[&str]) {
 }
 
 /// The failsafe transitions the shore reported for `v`: (mode, cause).
-fn failsafes(f: &Fleet, v: &str) -> Vec<(String, String)> {
+fn failsafes(f: &Rehearsal, v: &str) -> Vec<(String, String)> {
     f.reports("failsafe_entered", Some(v))
         .iter()
         .map(|r| {
@@ -262,7 +100,7 @@ const ROVS4: [&str; 4] = ["rov1", "rov2", "rov3", "rov4"];
 async fn survey_four_all_complete_without_a_collision() {
     let vehicles = ROVS4.map(|v| (v, "agent.toml"));
     let mut f = start("survey-four", "mission.toml", &vehicles).await;
-    let out = f.finish();
+    let out = finish(&mut f);
     assert_eq!(out.summary["success"], true, "{}", out.summary);
     assert_completed(&out.summary, &ROVS4);
     assert_eq!(collisions(&out.tank), [], "{}", out.tank);
@@ -274,7 +112,7 @@ async fn survey_four_all_complete_without_a_collision() {
 async fn crossing_paths_are_re_timed_and_do_not_collide() {
     let vehicles = [("rov1", "agent.toml"), ("rov2", "agent.toml")];
     let mut f = start("crossing", "mission.toml", &vehicles).await;
-    let out = f.finish();
+    let out = finish(&mut f);
     let planned = f.reports("mission_planned", None)[0].clone();
     let shifts = &planned["shifts_s"];
     // rov1 goes first (mission order); rov2 is delayed until the pair clears.
@@ -311,7 +149,7 @@ async fn crossing_paths_with_deconfliction_off_collide_and_the_tank_reports_it()
 
     let vehicles = [("rov1", "agent.toml"), ("rov2", "agent.toml")];
     let mut f = start("crossing", "mission-no-deconfliction.toml", &vehicles).await;
-    let out = f.finish();
+    let out = finish(&mut f);
     let planned = f.reports("mission_planned", None)[0].clone();
     assert_eq!(planned["shifts_s"]["rov2"], 0.0, "{planned}");
     let hits = collisions(&out.tank);
@@ -336,7 +174,7 @@ async fn crossing_paths_with_deconfliction_off_collide_and_the_tank_reports_it()
 async fn a_dead_thruster_is_flagged_and_the_vehicle_surfaces() {
     let vehicles = [("rov1", "agent.toml"), ("rov2", "agent.toml")];
     let mut f = start("dead-thruster", "mission.toml", &vehicles).await;
-    let out = f.finish();
+    let out = finish(&mut f);
     let flagged: Vec<String> = f
         .reports("actuator_fault", None)
         .iter()
@@ -376,7 +214,7 @@ async fn a_dead_thruster_is_flagged_and_the_vehicle_surfaces() {
 async fn a_depth_sensor_dropout_stops_the_vehicle_and_the_other_completes() {
     let vehicles = [("rov1", "agent.toml"), ("rov2", "agent.toml")];
     let mut f = start("depth-dropout", "mission.toml", &vehicles).await;
-    let out = f.finish();
+    let out = finish(&mut f);
     eprintln!(
         "depth-dropout: rov1 {:?}, rov2 {:?}",
         failsafes(&f, "rov1"),
@@ -401,7 +239,7 @@ async fn a_depth_sensor_dropout_stops_the_vehicle_and_the_other_completes() {
 async fn a_cross_current_gives_both_controllers_bounded_tracking_errors() {
     let vehicles = [("rov1", "agent-gsta.toml"), ("rov2", "agent-bbsc.toml")];
     let mut f = start("cross-current", "mission.toml", &vehicles).await;
-    let out = f.finish();
+    let out = finish(&mut f);
     print_errors(
         "cross-current (rov1 GSTA, rov2 BBSC)",
         &out.summary,

@@ -9,205 +9,17 @@
 //! Every wait is on an event with a bound; nothing sleeps; no duration is asserted. Each test
 //! prints its wall time and what it read.
 
-use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
+use crate::support::rehearsal::{self, Rehearsal, WALL, vehicle};
 use crate::support::*;
 use serde_json::Value;
-use shoal_link::wait_alive;
 
-/// Bound of one scenario, wall clock (each is one to two minutes of real time).
-const WALL: Duration = Duration::from_secs(300);
-const STARTUP: Duration = Duration::from_secs(60);
-
-struct Fleet {
-    router: Router,
-    forwarder: Forwarder,
-    shore: Proc,
-    tank: Proc,
-    agents: Vec<(String, Proc)>,
-    reports: Vec<Value>,
-    started: Instant,
-}
-
-/// Starts `scenarios/fleet/<name>/`: the shore (waited for by its token), the tank in real
-/// time, one agent per vehicle; `cut`'s shore link goes through the forwarder. Returns once
-/// every agent's token is up.
-async fn start(name: &str, vehicles: &[&str], cut: &str) -> Fleet {
-    let started = Instant::now();
-    let dir = scratch(&format!("fleet-scenario-{name}"));
-    let router = Router::open().await;
-    let forwarder = Forwarder::start(router.port);
-    let client = client_config(&dir, "client", router.port);
-    let through = reconnecting_client_config(&dir, cut, forwarder.port);
-    let at = |f: &str| format!("scenarios/fleet/{name}/{f}");
-    let record = dir.join("shore.mcap");
-    let arg = |p: &Path| p.to_str().unwrap().to_owned();
-    let shore = Proc::spawn(
-        "shore",
-        &dir,
-        &[
-            "shore",
-            "--mission",
-            &at("mission.toml"),
-            "--zenoh-config",
-            &arg(&client),
-            "--record",
-            &arg(&record),
-            "--clock",
-            "wall",
-            "--table-every",
-            "0",
-            "--json",
-        ],
-    );
-    let token = "shoal/lab/shore/alive".to_string();
-    wait_alive(
-        &router.session,
-        &token,
-        std::slice::from_ref(&token),
-        STARTUP,
-    )
-    .await
-    .unwrap_or_else(|e| panic!("{e}\n{}", shore.tail()));
-    let tank = Proc::spawn(
-        "tank",
-        &dir,
-        &[
-            "tank",
-            "--scenario",
-            &at("tank.toml"),
-            "--zenoh-config",
-            &arg(&client),
-            "--fleet",
-            "lab",
-            "--no-assign-paths",
-            "--realtime",
-            "--startup-timeout-s",
-            "60",
-            "--json",
-        ],
-    );
-    let agents: Vec<(String, Proc)> = vehicles
-        .iter()
-        .map(|v| {
-            let shore_link: PathBuf = if *v == cut {
-                through.clone()
-            } else {
-                client.clone()
-            };
-            let mut args = vec![
-                "agent".to_owned(),
-                "--vehicle".to_owned(),
-                (*v).to_owned(),
-                "--config".to_owned(),
-                at("agent.toml"),
-                "--zenoh-config".to_owned(),
-                arg(&shore_link),
-            ];
-            if *v == cut {
-                args.extend(["--tank-zenoh-config".to_owned(), arg(&client)]);
-            }
-            let args: Vec<&str> = args.iter().map(String::as_str).collect();
-            ((*v).to_owned(), Proc::spawn(v, &dir, &args))
-        })
-        .collect();
-    let tokens: Vec<String> = vehicles
-        .iter()
-        .map(|v| format!("shoal/lab/{v}/alive"))
-        .collect();
-    if let Err(e) = wait_alive(&router.session, "shoal/lab/*/alive", &tokens, STARTUP).await {
-        let tails: Vec<String> = agents.iter().map(|(_, p)| p.tail()).collect();
-        panic!("{e}\n{}\n{}", tank.tail(), tails.join("\n"));
-    }
-    Fleet {
-        router,
-        forwarder,
-        shore,
-        tank,
-        agents,
-        reports: Vec::new(),
-        started,
-    }
-}
-
-impl Fleet {
-    /// The shore's `event` report about `vehicle`: the first one read so far, else the next.
-    fn wait_report(&mut self, event: &str, vehicle: &str) -> Value {
-        if let Some(r) =
-            (self.reports.iter()).find(|r| r["event"] == event && r["vehicle"] == vehicle)
-        {
-            return r.clone();
-        }
-        let what = format!("the shore's `{event}` report of {vehicle}");
-        self.shore
-            .wait_json_logged(&mut self.reports, &what, WALL, |v| {
-                v["event"] == event && v["vehicle"] == vehicle
-            })
-    }
-
-    /// Every vehicle acknowledged its path; returns the common start epoch.
-    fn wait_acked(&mut self, vehicles: &[&str]) -> f64 {
-        let planned =
-            self.shore
-                .wait_json_logged(&mut self.reports, "the mission plan", WALL, |v| {
-                    v["event"] == "mission_planned"
-                });
-        for v in vehicles {
-            self.wait_report("acked", v);
-        }
-        planned["start_epoch_s"].as_f64().unwrap()
-    }
-
-    /// The shore's summary and the tank's run summary, once both stopped by themselves.
-    fn finish(&mut self) -> (Value, Value) {
-        let summary =
-            self.shore
-                .wait_json_logged(&mut self.reports, "the shore's summary", WALL, |v| {
-                    v["event"] == "summary"
-                });
-        self.shore.wait_exit(Duration::from_secs(30));
-        let tank = self.tank.wait_json("the tank's run summary", WALL, |v| {
-            v.get("collisions").is_some()
-        });
-        let status = self.tank.wait_exit(Duration::from_secs(30));
-        assert!(status.success(), "tank: {status}\n{}", self.tank.tail());
-        (summary, tank)
-    }
-
-    fn agent(&self, v: &str) -> &Proc {
-        &self.agents.iter().find(|(id, _)| id == v).unwrap().1
-    }
-
-    /// The failsafe transitions `v`'s agent logged, in order (`from -> to (cause)`).
-    fn transitions(&self, v: &str) -> Vec<String> {
-        self.agent(v)
-            .stderr()
-            .lines()
-            .filter_map(|l| l.split_once(&format!("{v}: failsafe ")).map(|(_, t)| t))
-            .map(|t| t.split(": ").next().unwrap_or(t).to_owned())
-            .collect()
-    }
-
-    async fn close(self, name: &str) {
-        drop(self.agents);
-        drop(self.tank);
-        drop(self.forwarder);
-        self.router.close().await;
-        eprintln!(
-            "{name}: wall time {:.1} s",
-            self.started.elapsed().as_secs_f64()
-        );
-    }
-}
-
-fn vehicle<'a>(summary: &'a Value, v: &str) -> &'a Value {
-    summary["vehicles"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|s| s["vehicle"] == v)
-        .unwrap_or_else(|| panic!("{v} not in {summary}"))
+/// Starts `scenarios/fleet/<name>/`, every vehicle on `agent.toml`, `cut`'s shore link
+/// through the forwarder.
+async fn start(name: &str, vehicles: &[&str], cut: &str) -> Rehearsal {
+    let agents: Vec<(&str, &str)> = vehicles.iter().map(|v| (*v, "agent.toml")).collect();
+    rehearsal::start(name, "mission.toml", &agents, Some(cut)).await
 }
 
 /// Waits until `v`'s state says it is tracking at least `tau_s` into its path.
@@ -249,7 +61,7 @@ async fn shore_link_lost() {
     // On its first lane, 8 s into its path.
     let at_cut = wait_tracking(&states, "rov2", epoch, 8.0);
     let cut_at = Instant::now();
-    f.forwarder.cut();
+    f.forwarder().cut();
     let lost = f.wait_report("lost", "rov2");
     assert_eq!(lost["cause"], "liveliness", "{lost}");
 
@@ -327,7 +139,7 @@ async fn spare_takes_over() {
     let epoch = f.wait_acked(&["rov1", "rov2"]);
     // On its approach to its first lane, 2 s into its path.
     wait_tracking(&states, "rov2", epoch, 2.0);
-    f.forwarder.cut();
+    f.forwarder().cut();
     f.wait_report("lost", "rov2");
     let taken = f.wait_report("taken_over", "rov2");
     eprintln!("spare: {}", taken["detail"]);

@@ -567,6 +567,8 @@ impl Forwarder {
 }
 
 /// The four-LIRMIA fleet of `tests/fleet.rs` (`scenarios/missions/four-lirmia.toml`).
+pub mod rehearsal;
+
 pub mod lab {
     use super::*;
     use std::collections::BTreeMap;

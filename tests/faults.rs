@@ -555,3 +555,82 @@ async fn a_frozen_agent_is_lost_within_two_seconds_of_fleet_time_the_fleet_goes_
     drop(f.agents);
     router.close().await;
 }
+
+/// The tank gone (or never started): a shore on the tank's clock says so instead of waiting
+/// in silence, and says when the clock is back.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_shore_whose_tank_clock_stops_raises_an_alarm_and_clears_it_when_the_clock_returns() {
+    let router = Router::open().await;
+    let dir = scratch("faults-clock");
+    let config = reconnecting_client_config(&dir, "shore", router.port);
+    let record = dir.join("shore.mcap");
+    let shore = Proc::spawn(
+        "shore",
+        &dir,
+        &[
+            "shore",
+            "--mission",
+            lab::MISSION,
+            "--zenoh-config",
+            config.to_str().unwrap(),
+            "--record",
+            record.to_str().unwrap(),
+            "--clock-timeout-s",
+            "1",
+            "--table-every",
+            "0",
+            "--json",
+        ],
+    );
+    let token = "shoal/lab/shore/alive".to_string();
+    wait_alive(&router.session, &token, std::slice::from_ref(&token), WALL)
+        .await
+        .unwrap_or_else(|e| panic!("{e}\n{}", shore.tail()));
+    let mut reports = Vec::new();
+    let before = shore.wait_json_logged(&mut reports, "the alarm of no clock yet", WALL, |v| {
+        v["event"] == "clock_stopped"
+    });
+    assert_eq!(before["level"], "alarm", "{before}");
+    assert!(
+        before["detail"].as_str().unwrap().contains("has not begun"),
+        "{before}"
+    );
+
+    // The tank's clock for ten ticks (its subscriber is declared before its token), then
+    // nothing.
+    let mut seq = Sequencer::new(NodeId::tank());
+    let dt_s = 0.18;
+    let last_t = 9.0 * dt_s;
+    for tick in 0..10u64 {
+        let t_s = tick as f64 * dt_s;
+        let clock = shoal_msgs::Clock {
+            tick,
+            t_s,
+            dt_s,
+            lockstep: true,
+        };
+        router
+            .session
+            .put("shoal/lab/clock", encode(&seq.next(t_s), &clock).unwrap())
+            .await
+            .unwrap();
+    }
+    let back = shore.wait_json_logged(&mut reports, "the clock back", WALL, |v| {
+        v["event"] == "clock_resumed"
+    });
+    assert_eq!(back["level"], "info", "{back}");
+    let stopped = shore.wait_json_logged(&mut reports, "the alarm of a stopped clock", WALL, |v| {
+        v["event"] == "clock_stopped" && v["t_s"].as_f64().unwrap_or(0.0) > 0.0
+    });
+    assert!(
+        stopped["detail"].as_str().unwrap().contains("stands at")
+            && stopped["t_s"].as_f64().unwrap() <= last_t,
+        "{stopped}"
+    );
+    eprintln!(
+        "clock: {}\n{}\n{}",
+        before["detail"], back["detail"], stopped["detail"]
+    );
+    drop(shore);
+    router.close().await;
+}

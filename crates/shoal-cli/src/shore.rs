@@ -77,6 +77,11 @@ pub struct ShoreArgs {
     /// Fleet time: the tank's clock messages (simulation), or Unix time (a real deployment)
     #[arg(long, value_enum, default_value_t = ClockArg::Tank)]
     pub clock: ClockArg,
+    /// With `--clock tank`: raise an alarm (`clock_stopped`) when no clock has come from the
+    /// tank for this many seconds of wall time — fleet time and the mission stand still until
+    /// it does (0: never)
+    #[arg(long, value_name = "SECONDS", default_value_t = 30.0)]
+    pub clock_timeout_s: f64,
     /// One JSON object per line on stdout instead of sentences
     #[arg(long)]
     pub json: bool,
@@ -387,6 +392,13 @@ pub fn run(args: &ShoreArgs) -> CommandResult {
     options.clock = match args.clock {
         ClockArg::Tank => ClockSource::Tank,
         ClockArg::Wall => ClockSource::Wall,
+    };
+    options.clock_timeout = match args.clock_timeout_s {
+        0.0 => None,
+        s if s.is_finite() && s > 0.0 => Some(std::time::Duration::from_secs_f64(s)),
+        s => {
+            return Err(format!("--clock-timeout-s must be a finite number >= 0, got {s}").into());
+        }
     };
     let resumed_from = shore.resumed_from().map(Path::to_path_buf);
     let json = args.json;

@@ -85,6 +85,10 @@ pub struct NodeOptions {
     /// each tick's traffic to the shore halved the fleet's ticks per second
     /// (docs/performance.md, "Lockstep over Zenoh").
     pub tank_link: bool,
+    /// [`ClockSource::Tank`]: with no clock message for this long (wall time), report
+    /// [`What::ClockStopped`] (an alarm: fleet time and the mission stand still — is the tank
+    /// running?); [`What::ClockResumed`] when it comes back. `None`: never.
+    pub clock_timeout: Option<Duration>,
 }
 
 impl NodeOptions {
@@ -98,6 +102,7 @@ impl NodeOptions {
             flush: Duration::from_secs(1),
             initial_fleet_t_s: None,
             tank_link: true,
+            clock_timeout: Some(Duration::from_secs(30)),
         }
     }
 }
@@ -386,6 +391,10 @@ pub async fn run_controlled(
     let mut last_flush = Instant::now();
     let mut last_view: Option<Instant> = None;
     let mut commands = controls.commands.take();
+    // The wall time of the last clock message (the start, before the first), and whether its
+    // silence was reported.
+    let mut last_clock = Instant::now();
+    let mut clock_stopped = false;
     tokio::pin!(shutdown);
 
     'run: loop {
@@ -417,7 +426,19 @@ pub async fn run_controlled(
                                 clock.accept(env.header.boot, env.body.tick, env.body.t_s)
                             };
                             match accepted {
-                                Ok(t) => fleet_t = Some(fleet_t.map_or(t, |f| f.max(t))),
+                                Ok(t) => {
+                                    fleet_t = Some(fleet_t.map_or(t, |f| f.max(t)));
+                                    last_clock = Instant::now();
+                                    if std::mem::take(&mut clock_stopped) {
+                                        on_report(&Report {
+                                            t_s: t,
+                                            level: Level::Info,
+                                            vehicle: None,
+                                            what: What::ClockResumed,
+                                            detail: format!("the tank's clock is back at t = {t:.2} s"),
+                                        });
+                                    }
+                                }
                                 Err(why) => tracing::warn!("shore: refused a clock message: {why}"),
                             }
                         }
@@ -444,6 +465,14 @@ pub async fn run_controlled(
             _ = ticker.tick() => {
                 if options.clock == ClockSource::Wall {
                     fleet_t = Some(wall_s());
+                }
+                if options.clock == ClockSource::Tank
+                    && !clock_stopped
+                    && let Some(limit) = options.clock_timeout
+                    && last_clock.elapsed() >= limit
+                {
+                    clock_stopped = true;
+                    on_report(&clock_stopped_report(fleet_t, &clock_key, last_clock.elapsed()));
                 }
                 events.push(Event::Tick);
             }
@@ -591,6 +620,27 @@ async fn query(
             "no reply on `{key}` within {:.1} s",
             timeout.as_secs_f64()
         )),
+    }
+}
+
+/// The alarm of a tank clock silent for `silent` (before its first message: `fleet_t` is
+/// `None`).
+fn clock_stopped_report(fleet_t: Option<f64>, clock_key: &str, silent: Duration) -> Report {
+    let silent_s = silent.as_secs_f64();
+    let detail = match fleet_t {
+        None => format!(
+            "no clock on `{clock_key}` for {silent_s:.0} s since the shore started: fleet time has not begun (is `shoal tank` running, on this fleet and router?)"
+        ),
+        Some(t) => format!(
+            "no clock on `{clock_key}` for {silent_s:.0} s: fleet time stands at t = {t:.2} s and so does the mission (has the tank stopped?)"
+        ),
+    };
+    Report {
+        t_s: fleet_t.unwrap_or(0.0),
+        level: Level::Alarm,
+        vehicle: None,
+        what: What::ClockStopped { silent_s },
+        detail,
     }
 }
 

@@ -271,6 +271,14 @@ pub enum What {
     BackAfterTakeover {
         by: VehicleId,
     },
+    /// No `clock` from the tank for `silent_s` of wall time ([`crate::node::ClockSource::Tank`]):
+    /// fleet time, and with it the mission, stands still (the shell's note).
+    ClockStopped {
+        /// Wall time since the last clock message (or since the shore started), s.
+        silent_s: f64,
+    },
+    /// The tank's clock came back after a [`What::ClockStopped`].
+    ClockResumed,
     /// A paused vehicle goes on with the rest of its path from where it stopped.
     PathResumed {
         /// τ of the path where it paused, s.

@@ -94,15 +94,7 @@ async fn an_operator_holds_a_vehicle_from_the_console_and_replays_the_recording(
         ],
     );
     let url = console_url(&shore);
-    let token = "shoal/lab/shore/alive".to_string();
-    wait_alive(
-        &router.session,
-        &token,
-        std::slice::from_ref(&token),
-        STARTUP,
-    )
-    .await
-    .unwrap_or_else(|e| panic!("{e}\n{}", shore.tail()));
+    router.wait_shore(&shore, STARTUP).await;
     let mut tank = Proc::spawn(
         "tank",
         &dir,

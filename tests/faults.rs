@@ -582,10 +582,7 @@ async fn a_shore_whose_tank_clock_stops_raises_an_alarm_and_clears_it_when_the_c
             "--json",
         ],
     );
-    let token = "shoal/lab/shore/alive".to_string();
-    wait_alive(&router.session, &token, std::slice::from_ref(&token), WALL)
-        .await
-        .unwrap_or_else(|e| panic!("{e}\n{}", shore.tail()));
+    router.wait_shore(&shore, WALL).await;
     let mut reports = Vec::new();
     let before = shore.wait_json_logged(&mut reports, "the alarm of no clock yet", WALL, |v| {
         v["event"] == "clock_stopped"

@@ -76,15 +76,7 @@ async fn start(name: &str, forward: bool) -> (Fleet, Option<Forwarder>) {
             "--json",
         ],
     );
-    let token = "shoal/lab/shore/alive".to_string();
-    wait_alive(
-        &router.session,
-        &token,
-        std::slice::from_ref(&token),
-        STARTUP,
-    )
-    .await
-    .unwrap_or_else(|e| panic!("{e}\n{}", shore.tail()));
+    router.wait_shore(&shore, STARTUP).await;
     let tank = Proc::spawn(
         "tank",
         &dir,

@@ -15,7 +15,6 @@ use std::time::{Duration, Instant};
 
 use crate::support::*;
 use serde_json::Value;
-use shoal_link::wait_alive;
 use shoal_shore::record::{read_file, read_partial};
 
 const VEHICLES: [&str; 2] = ["auv1", "auv2"];
@@ -64,15 +63,7 @@ async fn a_killed_shore_restarts_from_its_journal_and_keeps_its_recording() {
     let (_tm, telemetry_rx) = observe(&router.session, "shoal/lab/*/telemetry").await;
 
     let mut first = shore(&dir, 1, &args);
-    let token = "shoal/lab/shore/alive".to_string();
-    wait_alive(
-        &router.session,
-        &token,
-        std::slice::from_ref(&token),
-        STARTUP,
-    )
-    .await
-    .unwrap_or_else(|e| panic!("{e}\n{}", first.tail()));
+    router.wait_shore(&first, STARTUP).await;
     let mut tank = Proc::spawn(
         "tank",
         &dir,

@@ -140,6 +140,15 @@ impl Router {
     pub async fn close(self) {
         session::close(self.session, Duration::from_secs(3)).await;
     }
+
+    /// Waits (at most `timeout`) until this router sees the shore's liveliness token of fleet
+    /// `lab`; panics with the tail of `shore`'s output if it does not.
+    pub async fn wait_shore(&self, shore: &Proc, timeout: Duration) {
+        let token = "shoal/lab/shore/alive".to_string();
+        shoal_link::wait_alive(&self.session, &token, std::slice::from_ref(&token), timeout)
+            .await
+            .unwrap_or_else(|e| panic!("{e}\n{}", shore.tail()));
+    }
 }
 
 /// A client config for the child processes: connect to `port` on 127.0.0.1, listen nowhere.
@@ -635,15 +644,7 @@ pub mod lab {
                 "--json",
             ],
         );
-        let token = "shoal/lab/shore/alive".to_string();
-        shoal_link::wait_alive(
-            &router.session,
-            &token,
-            std::slice::from_ref(&token),
-            STARTUP,
-        )
-        .await
-        .unwrap_or_else(|e| panic!("{e}\n{}", shore.tail()));
+        router.wait_shore(&shore, STARTUP).await;
         let tank = Proc::spawn(
             "tank",
             &dir,

@@ -291,6 +291,13 @@ pub fn run(args: &ShoreArgs) -> CommandResult {
         )
         .into());
     }
+    let clock_timeout = match args.clock_timeout_s {
+        0.0 => None,
+        s if s.is_finite() && s > 0.0 => Some(std::time::Duration::from_secs_f64(s)),
+        s => {
+            return Err(format!("--clock-timeout-s must be a finite number >= 0, got {s}").into());
+        }
+    };
     let mission = Mission::load(&args.mission)?;
     let console = match args.console {
         Some(addr) => {
@@ -393,13 +400,7 @@ pub fn run(args: &ShoreArgs) -> CommandResult {
         ClockArg::Tank => ClockSource::Tank,
         ClockArg::Wall => ClockSource::Wall,
     };
-    options.clock_timeout = match args.clock_timeout_s {
-        0.0 => None,
-        s if s.is_finite() && s > 0.0 => Some(std::time::Duration::from_secs_f64(s)),
-        s => {
-            return Err(format!("--clock-timeout-s must be a finite number >= 0, got {s}").into());
-        }
-    };
+    options.clock_timeout = clock_timeout;
     let resumed_from = shore.resumed_from().map(Path::to_path_buf);
     let json = args.json;
     let runtime = tokio::runtime::Builder::new_multi_thread()

@@ -254,18 +254,25 @@ impl ShoreWatch {
         !self.alive || t_s - self.heartbeat_t_s <= lead_s
     }
 
+    /// A heartbeat sample: counted if it is the shore's, with a finite time.
     fn heartbeat(&mut self, sample: &Sample) {
-        let Ok(env) = decode::<Heartbeat>(&sample.payload().to_bytes()) else {
-            return;
-        };
-        if env.header.sender == NodeId::shore() && env.header.t_s.is_finite() {
-            self.heartbeat_t_s = self.heartbeat_t_s.max(env.header.t_s);
+        if let Ok(env) = decode::<Heartbeat>(&sample.payload().to_bytes())
+            && env.header.sender == NodeId::shore()
+        {
+            self.heartbeat_at(env.header.t_s);
         }
     }
 
-    fn liveliness(&mut self, sample: &Sample) {
-        self.alive = sample.kind() == SampleKind::Put;
-        if self.alive {
+    fn heartbeat_at(&mut self, t_s: f64) {
+        if t_s.is_finite() {
+            self.heartbeat_t_s = self.heartbeat_t_s.max(t_s);
+        }
+    }
+
+    /// The shore's token appeared (`true`) or went (`false`).
+    fn token(&mut self, alive: bool) {
+        self.alive = alive;
+        if alive {
             self.heartbeat_t_s = self.tank_t_s;
         }
     }
@@ -368,7 +375,7 @@ impl TankServer {
             .declare_subscriber(sa.clone())
             .history(true)
             .callback(move |sample| {
-                lock(&s.0).liveliness(&sample);
+                lock(&s.0).token(sample.kind() == SampleKind::Put);
                 s.1.notify_one();
             })
             .await
@@ -708,5 +715,36 @@ impl shoal_agent::hal::Hardware for TankLink {
         self.send(&step.command, Some(&step.output.report()))
             .await
             .map_err(|e| shoal_agent::hal::HalError(e.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ShoreWatch;
+
+    #[test]
+    fn the_tank_waits_for_a_live_shore_only_and_a_new_token_counts_as_a_heartbeat() {
+        let lead = 1.0;
+        let mut w = ShoreWatch::default();
+        // No shore: never waited for.
+        assert!(w.keeps_up(50.0, lead));
+        // A shore appears at t = 10 s: counts from then.
+        w.tank_t_s = 10.0;
+        w.token(true);
+        assert!(w.keeps_up(11.0, lead));
+        assert!(!w.keeps_up(11.18, lead));
+        // Its heartbeats move it on; an older or non-finite one does not move it back.
+        w.heartbeat_at(10.5);
+        assert!(w.keeps_up(11.5, lead));
+        w.heartbeat_at(9.0);
+        w.heartbeat_at(f64::NAN);
+        assert!(w.keeps_up(11.5, lead) && !w.keeps_up(11.6, lead));
+        // Gone: not waited for, however far behind it was.
+        w.token(false);
+        assert!(w.keeps_up(100.0, lead));
+        // Back (a restart) at t = 100 s: counts from then, not from its old heartbeats.
+        w.tank_t_s = 100.0;
+        w.token(true);
+        assert!(w.keeps_up(101.0, lead) && !w.keeps_up(101.2, lead));
     }
 }

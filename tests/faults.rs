@@ -68,15 +68,6 @@ fn finish(f: &mut lab::Lab, reports: &mut Vec<Value>) -> Value {
     summary
 }
 
-fn vehicle_summary<'a>(summary: &'a Value, v: &str) -> &'a Value {
-    summary["vehicles"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|s| s["vehicle"] == v)
-        .unwrap_or_else(|| panic!("{v} not in {summary}"))
-}
-
 /// The shore's reports about `v`, as (event, report), in order.
 fn reports_of<'a>(reports: &'a [Value], v: &str) -> Vec<(&'a str, &'a Value)> {
     reports

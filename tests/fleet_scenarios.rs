@@ -11,8 +11,8 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use crate::support::rehearsal::{Rehearsal, vehicle};
-use crate::support::repo;
+use crate::support::rehearsal::Rehearsal;
+use crate::support::{repo, vehicle_summary};
 use serde_json::Value;
 
 /// What a run ended with.
@@ -35,7 +35,7 @@ fn finish(f: &mut Rehearsal) -> Outcome {
 
 /// Per axis of `v`: (RMS, max |e|), m or rad, as the shore measured them after settling.
 fn errors(summary: &Value, v: &str) -> BTreeMap<String, (f64, f64)> {
-    vehicle(summary, v)["errors"]
+    vehicle_summary(summary, v)["errors"]
         .as_array()
         .unwrap()
         .iter()
@@ -65,7 +65,7 @@ fn collisions(tank: &Value) -> Vec<(String, String, f64)> {
 
 fn assert_completed(summary: &Value, vehicles: &[&str]) {
     for v in vehicles {
-        let s = vehicle(summary, v);
+        let s = vehicle_summary(summary, v);
         assert_eq!(s["outcome"], "completed", "{s}");
         assert_eq!(s["times_lost"], 0, "{s}");
     }
@@ -118,7 +118,10 @@ async fn crossing_paths_are_re_timed_and_do_not_collide() {
     // rov1 goes first (mission order); rov2 is delayed until the pair clears.
     assert_eq!(shifts["rov1"], 0.0, "{planned}");
     assert!(shifts["rov2"].as_f64().unwrap() > 0.0, "{planned}");
-    assert_eq!(vehicle(&out.summary, "rov2")["shift_s"], shifts["rov2"]);
+    assert_eq!(
+        vehicle_summary(&out.summary, "rov2")["shift_s"],
+        shifts["rov2"]
+    );
     assert_completed(&out.summary, &["rov1", "rov2"]);
     assert_eq!(collisions(&out.tank), [], "{}", out.tank);
     eprintln!("crossing: rov2 re-timed by {} s", shifts["rov2"]);
@@ -160,8 +163,8 @@ async fn crossing_paths_with_deconfliction_off_collide_and_the_tank_reports_it()
     );
     eprintln!(
         "crossing, deconfliction off: the tank's collisions {hits:?}; outcomes {} {}",
-        vehicle(&out.summary, "rov1")["outcome"],
-        vehicle(&out.summary, "rov2")["outcome"]
+        vehicle_summary(&out.summary, "rov1")["outcome"],
+        vehicle_summary(&out.summary, "rov2")["outcome"]
     );
     print_errors("crossing-off", &out.summary, &["rov1", "rov2"]);
     f.close("crossing-off").await;
@@ -200,7 +203,7 @@ async fn a_dead_thruster_is_flagged_and_the_vehicle_surfaces() {
             ("surfaced".to_owned(), "reached_surface".to_owned())
         ]
     );
-    assert_eq!(vehicle(&out.summary, "rov1")["outcome"], "failsafe");
+    assert_eq!(vehicle_summary(&out.summary, "rov1")["outcome"], "failsafe");
     assert!(
         f.reports("actuator_fault", Some("rov2")).is_empty(),
         "{flagged:?}"
@@ -228,7 +231,7 @@ async fn a_depth_sensor_dropout_stops_the_vehicle_and_the_other_completes() {
     );
     let entered = f.reports("failsafe_entered", Some("rov1"))[0];
     assert_eq!(entered["alarm"], true, "{entered}");
-    assert_eq!(vehicle(&out.summary, "rov1")["outcome"], "failsafe");
+    assert_eq!(vehicle_summary(&out.summary, "rov1")["outcome"], "failsafe");
     assert!(failsafes(&f, "rov2").is_empty());
     assert_completed(&out.summary, &["rov2"]);
     assert_eq!(collisions(&out.tank), [], "{}", out.tank);
@@ -263,7 +266,7 @@ async fn a_cross_current_gives_both_controllers_bounded_tracking_errors() {
         assert!(e["y"].1 < 7.0, "{v} ({law}) swept across the tank: {e:?}");
         eprintln!(
             "cross-current: {v} ({law}) outcome {}, failsafes {:?}",
-            vehicle(&out.summary, v)["outcome"],
+            vehicle_summary(&out.summary, v)["outcome"],
             failsafes(&f, v)
         );
     }

@@ -11,7 +11,7 @@
 
 use std::time::Instant;
 
-use crate::support::rehearsal::{self, Rehearsal, WALL, vehicle};
+use crate::support::rehearsal::{self, Rehearsal, WALL};
 use crate::support::*;
 use serde_json::Value;
 
@@ -108,16 +108,20 @@ async fn shore_link_lost() {
     f.wait_report("vehicle_done", "rov3");
     let (summary, tank) = f.finish();
     assert_eq!(
-        vehicle(&summary, "rov1")["outcome"],
+        vehicle_summary(&summary, "rov1")["outcome"],
         "completed",
         "{summary}"
     );
     assert_eq!(
-        vehicle(&summary, "rov3")["outcome"],
+        vehicle_summary(&summary, "rov3")["outcome"],
         "completed",
         "{summary}"
     );
-    assert_eq!(vehicle(&summary, "rov2")["outcome"], "lost", "{summary}");
+    assert_eq!(
+        vehicle_summary(&summary, "rov2")["outcome"],
+        "lost",
+        "{summary}"
+    );
     assert_eq!(summary["success"], false, "{summary}");
     assert_eq!(tank["collisions"], serde_json::json!([]), "{tank}");
     // rov2's own log: it held, then surfaced and stopped there.
@@ -158,11 +162,11 @@ async fn spare_takes_over() {
     f.wait_report("vehicle_done", "rov3");
     let (summary, tank) = f.finish();
     assert_eq!(summary["success"], true, "{summary}");
-    let rov2 = vehicle(&summary, "rov2");
+    let rov2 = vehicle_summary(&summary, "rov2");
     assert_eq!(rov2["outcome"], "taken_over", "{summary}");
     assert_eq!(rov2["taken_over_by"], "rov3", "{summary}");
     assert_eq!(
-        vehicle(&summary, "rov3")["outcome"],
+        vehicle_summary(&summary, "rov3")["outcome"],
         "completed",
         "{summary}"
     );

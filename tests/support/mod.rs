@@ -174,6 +174,16 @@ pub fn client_config(dir: &Path, name: &str, port: u16) -> PathBuf {
 /// is starved for seconds, past what the test is about.
 pub static ONE_HEAVY_TEST: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
 
+/// `v`'s entry in the `vehicles` of a shore summary (`--json`'s `summary` line).
+pub fn vehicle_summary<'a>(summary: &'a Value, v: &str) -> &'a Value {
+    summary["vehicles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["vehicle"] == v)
+        .unwrap_or_else(|| panic!("{v} not in {summary}"))
+}
+
 /// A child process: stdout as lines on a channel (and kept), stderr in a log file. Killed and
 /// reaped when dropped.
 pub struct Proc {

@@ -228,13 +228,3 @@ impl Rehearsal {
         );
     }
 }
-
-/// `v`'s entry of a shore summary.
-pub fn vehicle<'a>(summary: &'a Value, v: &str) -> &'a Value {
-    summary["vehicles"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|s| s["vehicle"] == v)
-        .unwrap_or_else(|| panic!("{v} not in {summary}"))
-}

@@ -171,9 +171,6 @@ async fn crossing_paths_with_deconfliction_off_collide_and_the_tank_reports_it()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "misses (scenarios/fleet/README.md): the dead vertical thruster is made up for by the \
-            other seven; rov1 was flagged in 1 of 2 runs, on yaw, as healthy GSTA BlueROV2 are \
-            in about a third of runs, so a pass does not show the thruster's fault"]
 async fn a_dead_thruster_is_flagged_and_the_vehicle_surfaces() {
     let vehicles = [("rov1", "agent.toml"), ("rov2", "agent.toml")];
     let mut f = start("dead-thruster", "mission.toml", &vehicles).await;
@@ -181,7 +178,7 @@ async fn a_dead_thruster_is_flagged_and_the_vehicle_surfaces() {
     let flagged: Vec<String> = f
         .reports("actuator_fault", None)
         .iter()
-        .map(|r| format!("{} {} at t = {}", r["vehicle"], r["axis"], r["t_s"]))
+        .map(|r| format!("{} at t = {}: {}", r["vehicle"], r["t_s"], r["detail"]))
         .collect();
     eprintln!(
         "dead-thruster: actuator faults {flagged:?}; rov1 {:?}, rov2 {:?}",
@@ -189,13 +186,12 @@ async fn a_dead_thruster_is_flagged_and_the_vehicle_surfaces() {
         failsafes(&f, "rov2")
     );
     print_errors("dead-thruster", &out.summary, &["rov1", "rov2"]);
-    // rov1, whose thruster died, is flagged and surfaces (on_actuator_fault = "surface");
-    // rov2, on the same path with every thruster, is neither.
-    assert_eq!(
-        f.reports("actuator_fault", Some("rov1")).len(),
-        1,
-        "{flagged:?}"
-    );
+    // rov1, whose thruster 4 died, is flagged for that thruster (the model rule of
+    // shoal_agent::actuator) and surfaces (on_actuator_fault = "surface"); rov2, on the same
+    // path with every thruster, is neither.
+    let rov1 = f.reports("actuator_fault", Some("rov1"));
+    assert_eq!(rov1.len(), 1, "{flagged:?}");
+    assert_eq!(rov1[0]["thruster"], 4, "{flagged:?}");
     assert_eq!(
         failsafes(&f, "rov1"),
         [

@@ -20,7 +20,7 @@ use shoal_msgs::{
     SensorSample, Telemetry, ThrustCommand, VehicleState, Wrench,
 };
 
-use crate::actuator::ActuatorMonitor;
+use crate::actuator::{ActuatorMonitor, Input, VehicleModel};
 use crate::control::{ControlStack, Output};
 use crate::error::Error;
 use crate::failsafe::{Action, Directive, Event, Failsafe, FailsafeConfig, Observation};
@@ -106,6 +106,14 @@ impl Agent {
     /// tank). `stopped` always stops them.
     pub fn hold_at_surface(mut self, hold: bool) -> Self {
         self.hold_at_surface = hold;
+        self
+    }
+
+    /// The vehicle's model for the actuator monitor's model rule ([`crate::actuator`];
+    /// [`crate::setup::AgentSetup::agent`] gives it for a vehicle with thrusters). Without one,
+    /// the saturation rule runs alone.
+    pub fn with_vehicle_model(mut self, model: Option<VehicleModel>) -> Self {
+        self.actuator = ActuatorMonitor::new(model);
         self
     }
 
@@ -298,9 +306,7 @@ impl Agent {
             Some(targets) => self.stack.step(t_s, targets),
             None => self.stack.zero(),
         };
-        if let Some(targets) = &targets {
-            transitions.extend(self.check_actuators(t_s, targets, &output));
-        }
+        transitions.extend(self.check_actuators(t_s, targets.as_ref(), &output));
         // A controller fault (latched in the stack, which then commands zero) or a non-finite
         // number stops the vehicle with an alarm; the failsafe's `resume` cannot restart a
         // faulted law (as in the direct runner: it gives up for good).
@@ -336,18 +342,21 @@ impl Agent {
         }
     }
 
-    /// The actuator monitor's step: the axes the directive tracks (the path's, or depth and
-    /// heading in a hold), their errors against the law's pose estimate. A body wrench
-    /// component is taken for the earth axis of the same index (the paper's vehicles stay
-    /// level: roll and pitch near zero).
+    /// The actuator monitor's step, every control step (the model rule integrates over all of
+    /// them, thrust at zero included): the axes the directive tracks (the path's, or depth and
+    /// heading in a hold; none without targets), their errors against the law's pose estimate,
+    /// the thrust commanded and the measured pose and body velocity. A body wrench component
+    /// is taken for the earth axis of the same index (the paper's vehicles stay level: roll
+    /// and pitch near zero).
     fn check_actuators(
         &mut self,
         t_s: f64,
-        targets: &Targets,
+        targets: Option<&Targets>,
         output: &Output,
     ) -> Vec<FailsafeTransition> {
         let mut tracked = [false; 6];
         match (self.directive, &self.mission) {
+            _ if targets.is_none() => {}
             (Directive::Path, Some(m)) if m.mode(t_s) == AgentMode::Tracking => {
                 for a in m.axes() {
                     tracked[a.index()] = true;
@@ -359,10 +368,12 @@ impl Agent {
             }
             _ => {}
         }
-        if self.stack.measurement().is_none() {
+        let measurement = self.stack.measurement();
+        if measurement.is_none() {
             tracked = [false; 6];
         }
         let error: [f64; 6] = std::array::from_fn(|i| {
+            let Some(targets) = targets else { return 0.0 };
             let (xd, x) = (targets.axes[i].value, output.estimate[i]);
             if shoal_msgs::Axis::ALL[i].is_angle() {
                 shoal_control::reference::angle_error(xd, x)
@@ -375,10 +386,16 @@ impl Agent {
             .filter(|a| tracked[a.index()] && output.saturated[a.index()])
             .collect();
         let config = self.failsafe.config().clone();
-        let Some(fault) = self
-            .actuator
-            .step(t_s, tracked, output.saturated, error, &config)
-        else {
+        let input = Input {
+            t_s,
+            tracked,
+            saturated: output.saturated,
+            error,
+            thrust_n: &output.thrust_n,
+            pose: self.stack.pose(),
+            velocity_body: measurement.and_then(|m| m.nu),
+        };
+        let Some(fault) = self.actuator.step(&input, &config) else {
             return Vec::new();
         };
         let a = self.failsafe.handle(Event::ActuatorFault(fault.axis), t_s);

@@ -142,6 +142,14 @@ pub struct FailsafeConfig {
     /// yaw).
     pub actuator_min_error_m: f64,
     pub actuator_min_error_rad: f64,
+    /// The model rule ([`crate::actuator`]): the smallest thrust a thruster must have lost,
+    /// over the window, for its loss to count, N.
+    pub actuator_min_lost_thrust_n: f64,
+    /// The model rule: the smallest share of its mean command a thruster must have lost, (0, 1].
+    pub actuator_min_loss_fraction: f64,
+    /// The model rule: the smallest share of the unexplained wrench (weighted norm²) one
+    /// thruster's loss must explain, (0, 1].
+    pub actuator_min_fit: f64,
     pub on_actuator_fault: ActuatorResponse,
 }
 
@@ -168,6 +176,9 @@ impl Default for FailsafeConfig {
             actuator_saturated_fraction: 0.9,
             actuator_min_error_m: 0.1,
             actuator_min_error_rad: 0.1,
+            actuator_min_lost_thrust_n: 2.0,
+            actuator_min_loss_fraction: 0.5,
+            actuator_min_fit: 0.8,
             // Flag only: a vehicle that cannot follow its path for another reason (a delay
             // with a large model error, measured by `shoal sweep`) trips the same rule, and its
             // mission should not end on a guess. A deployment picks hold or surface.
@@ -193,8 +204,26 @@ impl FailsafeConfig {
             ));
         }
         for (name, v) in [
+            (
+                "actuator_min_loss_fraction",
+                self.actuator_min_loss_fraction,
+            ),
+            ("actuator_min_fit", self.actuator_min_fit),
+        ] {
+            if !(v > 0.0 && v <= 1.0) {
+                return Err(Error::config(
+                    format!("failsafe.{name}"),
+                    format!("must be in (0, 1], got {v}"),
+                ));
+            }
+        }
+        for (name, v) in [
             ("actuator_min_error_m", self.actuator_min_error_m),
             ("actuator_min_error_rad", self.actuator_min_error_rad),
+            (
+                "actuator_min_lost_thrust_n",
+                self.actuator_min_lost_thrust_n,
+            ),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::config(

@@ -17,6 +17,7 @@ use shoal_control::{
 use shoal_dynamics::{Actuator, ThrusterSet, Vehicle, VehicleParams};
 use shoal_msgs::Axis;
 
+use crate::actuator::VehicleModel;
 use crate::agent::Agent;
 use crate::control::{ControlStack, OpenLoopProgram};
 use crate::error::Error;
@@ -313,12 +314,20 @@ impl AgentSetup {
     /// ([`Agent::hold_at_surface`]).
     pub fn agent(&self, now_s: f64) -> Result<Agent, Error> {
         let heavy = self.vehicle.weight_n() > self.vehicle.buoyancy_n();
+        let model = match self.actuator {
+            Actuator::Thrusters => VehicleModel::new(
+                Vehicle::new(self.vehicle.clone()),
+                &ThrusterSet::from_params(&self.vehicle.thrusters),
+            ),
+            Actuator::IdealWrench => None,
+        };
         Ok(Agent::new(
             self.stack_from(now_s)?,
             self.failsafe.clone(),
             self.mission.clone(),
             now_s,
         )?
-        .hold_at_surface(heavy))
+        .hold_at_surface(heavy)
+        .with_vehicle_model(model))
     }
 }

@@ -12,9 +12,14 @@
 //! receiving threads as they arrive; the tank's task is woken once a tick, by the last one.
 //!
 //! In [`Pace::RealTime`] the tank ticks on the wall clock instead (hardware in the loop):
-//! it never waits past the period and takes each vehicle's newest command of that period,
-//! whatever tick it answers; a vehicle that sent none is passed as `None`, and the world's
-//! command watchdog stops its thrust if that lasts (`shoal_tank::TankConfig::command_timeout_s`).
+//! it never waits past the period and takes every command of that period, whatever tick it
+//! answers, with when it came ([`World::actuate_timed`]): each acts from its arrival, to the
+//! physics substep, as a vehicle's autopilot applies a command when it arrives (taking only the
+//! newest of a period dropped a command whenever an agent's timer fired twice in one tank
+//! period and held one twice when it fired in none: an agent whose timer ran near the tank's
+//! tick had a newton or more of thrust, averaged over seconds, that its model could not
+//! account for). A vehicle that sent none is passed as an empty list, and the world's command
+//! watchdog stops its thrust if that lasts (`shoal_tank::TankConfig::command_timeout_s`).
 //!
 //! **Agent side** ([`TankLink`]): receives its vehicle's samples (checked by an
 //! [`Inbox`]: sender `tank`, increasing sequence numbers) and sends commands with the
@@ -58,6 +63,8 @@ use crate::typed::{Outbox, Qos, declare_keys, wait_alive};
 /// A command as the tank received it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Received {
+    /// Real time: how long after the tick's samples were put it came, s (0 in lockstep).
+    pub after_s: f64,
     pub command: ThrustCommand,
     /// The attached control report, if any (and valid).
     pub report: Option<ControlReport>,
@@ -77,6 +84,12 @@ pub trait World {
     fn sense(&mut self) -> Vec<SensorSample>;
     /// One command per vehicle (`None`: missed the deadline), then physics to t_{k+1}.
     fn actuate(&mut self, commands: Vec<Option<Received>>) -> Result<(), String>;
+    /// Real time: every command of the period per vehicle, in arrival order (empty: none
+    /// came), each to act from its [`Received::after_s`]; then physics to t_{k+1}. By default
+    /// the newest acts for the whole period.
+    fn actuate_timed(&mut self, commands: Vec<Vec<Received>>) -> Result<(), String> {
+        self.actuate(commands.into_iter().map(|mut c| c.pop()).collect())
+    }
 }
 
 /// How the tank keeps time.
@@ -174,9 +187,11 @@ struct Collector {
     /// Lockstep: whether the tick's commands are still awaited (false once the tank stepped:
     /// whatever comes then is late).
     open: bool,
-    /// When the tick's samples were put (latency).
+    /// When the tick's samples were put (latency); real time: when the period began.
     sent: Instant,
     got: Vec<Option<Received>>,
+    /// Real time: every command of the period, per vehicle, in arrival order.
+    timed: Vec<Vec<Received>>,
     pending: usize,
     refused: u64,
     late: u64,
@@ -213,6 +228,12 @@ impl Collector {
             }
         };
         let r = Received {
+            after_s: match self.pace {
+                Pace::Lockstep => 0.0,
+                Pace::RealTime => Instant::now()
+                    .saturating_duration_since(self.sent)
+                    .as_secs_f64(),
+            },
             command: env.body,
             report,
         };
@@ -228,9 +249,9 @@ impl Collector {
                 self.pending -= 1;
                 self.pending == 0
             }
-            // The newest command of the period, whatever tick it answers.
+            // Every command of the period, whatever tick it answers.
             Pace::RealTime => {
-                self.got[i] = Some(r);
+                self.timed[i].push(r);
                 false
             }
         }
@@ -324,6 +345,7 @@ impl TankServer {
                 open: false,
                 sent: Instant::now(),
                 got: vec![None; vehicles.len()],
+                timed: vec![Vec::new(); vehicles.len()],
                 pending: vehicles.len(),
                 refused: 0,
                 late: 0,
@@ -426,6 +448,15 @@ impl TankServer {
         Ok(())
     }
 
+    /// Real time: every command of the period; the lists start empty again, for the period
+    /// that begins at `next` (what the next commands' [`Received::after_s`] count from).
+    fn take_timed(&self, next: Instant) -> Vec<Vec<Received>> {
+        let mut c = lock(&self.collector.0);
+        c.sent = next;
+        let n = c.timed.len();
+        std::mem::replace(&mut c.timed, vec![Vec::new(); n])
+    }
+
     /// The commands collected so far; the slots start empty again.
     fn take(&self) -> Vec<Option<Received>> {
         let mut c = lock(&self.collector.0);
@@ -501,7 +532,10 @@ impl TankServer {
                 let mut c = lock(&self.collector.0);
                 c.tick = k;
                 c.t_s = t;
-                c.sent = sent;
+                if self.options.pace == Pace::Lockstep || stats.ticks == 0 {
+                    // Real time: the period's start, set by `take_timed` at the last tick.
+                    c.sent = sent;
+                }
                 if self.options.pace == Pace::Lockstep {
                     // No command of tick k can be in before its sample is out.
                     c.open = true;
@@ -528,13 +562,18 @@ impl TankServer {
                 Pace::RealTime => {
                     let deadline = start + period.mul_f64((stats.ticks + 1) as f64);
                     tokio::time::sleep_until(deadline.into()).await;
-                    self.take()
+                    let timed = self.take_timed(deadline);
+                    stats.missed_deadlines += timed.iter().filter(|c| c.is_empty()).count() as u64;
+                    world.actuate_timed(timed).map_err(LinkError::World)?;
+                    Vec::new()
                 }
             };
             // A vehicle without a command this tick gets `None`: the world holds its last one
             // until its actuators' command watchdog zeroes it (no command, no thrust).
-            stats.missed_deadlines += got.iter().filter(|g| g.is_none()).count() as u64;
-            world.actuate(got).map_err(LinkError::World)?;
+            if self.options.pace == Pace::Lockstep {
+                stats.missed_deadlines += got.iter().filter(|g| g.is_none()).count() as u64;
+                world.actuate(got).map_err(LinkError::World)?;
+            }
             stats.ticks += 1;
             progress(world.tick());
             if let (Pace::Lockstep, Some(lead)) = (self.options.pace, self.options.shore_lead_s) {

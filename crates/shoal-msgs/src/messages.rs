@@ -173,11 +173,17 @@ pub struct Telemetry {
     pub actuator_fault: Option<ActuatorFault>,
 }
 
-/// An actuator fault: an axis whose thrusters stayed saturated while its tracking error grew (a dead or weak thruster, a fouled propeller, a load the vehicle cannot carry).
+/// An actuator fault (`shoal_agent::actuator`): a thruster whose loss explains what the
+/// vehicle's model cannot (a dead or weak thruster, a fouled propeller), or an axis whose
+/// thrusters stayed saturated while its tracking error grew (a load the vehicle cannot carry).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorFault {
+    /// The axis it was found on; for a thruster, the axis its wrench serves most.
     pub axis: Axis,
+    /// The thruster, by index in the vehicle file's order (absent: an axis fault).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thruster: Option<usize>,
     /// When it was detected, s (fleet time).
     pub since_s: f64,
     pub detail: String,

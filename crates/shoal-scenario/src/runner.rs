@@ -176,6 +176,18 @@ pub struct Run {
 }
 
 /// The sensor seed of vehicle `i` of the file: the same in every world.
+/// A command and when it came, s after t_k ([`Run::actuate_timed`]).
+pub type TimedCommand = (f64, (ThrustCommand, Option<ControlReport>));
+
+/// Sets a lane's command in its tank: a wrench on an ideal actuator, else the thrusts.
+fn apply(tank: &mut Tank, lane: &LaneRecord, a: &Output) -> Result<(), shoal_tank::TankError> {
+    if lane.thrusters.is_none() {
+        tank.set_wrench(lane.index, a.achieved_body)
+    } else {
+        tank.set_thrust(lane.index, &a.thrust_n)
+    }
+}
+
 fn vehicle_seed(seed: u64, i: usize) -> u64 {
     // SplitMix64 of (seed, i): decorrelated streams for neighbouring seeds and vehicles.
     let mut z = seed ^ (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
@@ -375,12 +387,52 @@ impl Run {
         &mut self,
         commands: Vec<Option<(ThrustCommand, Option<ControlReport>)>>,
     ) -> Result<(), ScenarioError> {
+        self.actuate_timed(
+            commands
+                .into_iter()
+                .map(|c| c.map(|c| (0.0, c)).into_iter().collect())
+                .collect(),
+        )
+    }
+
+    /// [`Run::actuate`] with every command of the period and when it came, s after t_k (a
+    /// real-time tank: commands act from when they arrive, to the substep, as a vehicle's
+    /// autopilot applies them; before the first, the previous one holds). The newest is the
+    /// lane's command of the tick (metrics, trace, what holds after); an empty list is a missed
+    /// deadline. With a computation delay, the newest acts from t_k as in [`Run::actuate`].
+    pub fn actuate_timed(
+        &mut self,
+        commands: Vec<Vec<TimedCommand>>,
+    ) -> Result<(), ScenarioError> {
         let t = self.time_s();
         let period = self.period_s;
         let mut it = commands.into_iter();
         for w in &mut self.worlds {
-            for lane in &mut w.lanes {
-                let given = it.next().flatten().and_then(|(c, r)| lane.output(c, r));
+            let n = (period / w.tank.config().substep_s).round() as u64;
+            // (substep, lane, output): thrust switches inside the period.
+            let mut switches: Vec<(u64, usize, Output)> = Vec::new();
+            for (li, lane) in w.lanes.iter_mut().enumerate() {
+                let mut timed: Vec<(f64, Output)> = (it.next().unwrap_or_default().into_iter())
+                    .filter_map(|(at, (c, r))| lane.output(c, r).map(|o| (at, o)))
+                    .collect();
+                let given = timed.pop();
+                if lane.compute_delay == 0
+                    && let Some((at, a)) = &given
+                {
+                    let substep = |at: f64| {
+                        let s = (at / w.tank.config().substep_s).round();
+                        if s.is_finite() && s > 0.0 {
+                            (s as u64).min(n.saturating_sub(1))
+                        } else {
+                            0
+                        }
+                    };
+                    for (at, o) in timed.drain(..) {
+                        switches.push((substep(at), li, o));
+                    }
+                    switches.push((substep(*at), li, a.clone()));
+                }
+                let given = given.map(|(_, a)| a);
                 let a = match given {
                     Some(a) => {
                         // Computation delay: the command acts `compute_delay` ticks later;
@@ -407,14 +459,8 @@ impl Run {
                             t_s: t,
                             message: e.to_string(),
                         };
-                        if lane.thrusters.is_none() {
-                            w.tank
-                                .set_wrench(lane.index, a.achieved_body)
-                                .map_err(run_err)?;
-                        } else {
-                            w.tank
-                                .set_thrust(lane.index, &a.thrust_n)
-                                .map_err(run_err)?;
+                        if lane.compute_delay != 0 {
+                            apply(&mut w.tank, lane, &a).map_err(run_err)?;
                         }
                         a
                     }
@@ -471,27 +517,40 @@ impl Run {
                 t_s: t,
                 message: e.to_string(),
             };
-            // Physics to t_{k+1}, stopping where a late sensor reads (latency before it).
-            let n = (period / w.tank.config().substep_s).round() as u64;
-            let mut late: Vec<u64> = (w.lanes.iter())
+            // Physics to t_{k+1}, stopping where a late sensor reads (latency before it) and
+            // where a command comes in (in arrival order; at substep 0: from t_k).
+            let mut stops: Vec<u64> = (w.lanes.iter())
                 .map(|l| l.latency_substeps)
                 .filter(|&l| l > 0 && l < n)
+                .map(|l| n - l)
+                .chain(switches.iter().map(|s| s.0))
                 .collect();
-            late.sort_unstable_by(|a, b| b.cmp(a));
-            late.dedup();
+            stops.sort_unstable();
+            stops.dedup();
+            switches.sort_by_key(|s| s.0); // stable: arrival order within a substep
+            let mut switches = switches.into_iter().peekable();
             let mut done = 0;
             let (k1, t1) = (self.tick + 1, t + period);
-            for l in late {
-                w.tank.step_substeps(n - l - done).map_err(run_err)?;
-                done = n - l;
-                for lane in w.lanes.iter_mut().filter(|x| x.latency_substeps == l) {
+            for stop in stops {
+                if stop > done {
+                    w.tank.step_substeps(stop - done).map_err(run_err)?;
+                    done = stop;
+                }
+                while let Some((_, li, o)) = switches.next_if(|s| s.0 <= stop) {
+                    apply(&mut w.tank, &w.lanes[li], &o).map_err(run_err)?;
+                }
+                for lane in (w.lanes.iter_mut()).filter(|x| {
+                    x.latency_substeps > 0
+                        && x.latency_substeps < n
+                        && n - x.latency_substeps == stop
+                }) {
                     let s = w.tank.sense(lane.index, k1, t1);
                     lane.pending_sample = Some(s.unwrap_or_else(|| SensorSample::empty(k1, t1)));
                 }
             }
             if done == 0 {
                 w.tank.step(period).map_err(run_err)?;
-            } else {
+            } else if n > done {
                 w.tank.step_substeps(n - done).map_err(run_err)?;
             }
             let timeout_s = w.tank.config().command_timeout_s;

@@ -249,10 +249,14 @@ pub enum What {
         command: CommandKind,
         attempts: u32,
     },
-    /// The vehicle's telemetry flags an actuator fault (an axis saturated while its error grew:
-    /// `shoal_agent::actuator`); its failsafe, if configured, reports the response.
+    /// The vehicle's telemetry flags an actuator fault (`shoal_agent::actuator`: a thruster
+    /// whose loss explains what the model cannot, or an axis saturated while its error grew);
+    /// its failsafe, if configured, reports the response.
     ActuatorFault {
         axis: Axis,
+        /// The thruster found, by index in the vehicle file's order (absent: an axis fault).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        thruster: Option<usize>,
     },
     /// A lost vehicle's remaining survey lanes go to a spare (`by`), which starts at
     /// `start_epoch_s`.
@@ -1115,7 +1119,10 @@ impl Shore {
                                 out,
                                 Level::Alarm,
                                 Some(&vehicle),
-                                What::ActuatorFault { axis: f.axis },
+                                What::ActuatorFault {
+                                    axis: f.axis,
+                                    thruster: f.thruster,
+                                },
                                 f.detail,
                             );
                         }

@@ -1315,9 +1315,10 @@ fn an_actuator_fault_in_telemetry_is_raised_once() {
         let header = h.header("auv1", &key, t);
         let mut body = shoal_msgs::examples::telemetry();
         body.actuator_fault = fault.then(|| shoal_msgs::ActuatorFault {
-            axis: shoal_msgs::Axis::Z,
+            axis: shoal_msgs::Axis::Yaw,
+            thruster: Some(0),
             since_s: 5.5,
-            detail: "z: saturated in 100 % of the last 5 s".into(),
+            detail: "thruster 0 (front-right): it gave 4.1 N less than its mean command".into(),
         });
         let payload = encode(&header, &body).unwrap();
         h.shore.handle(
@@ -1335,13 +1336,14 @@ fn an_actuator_fault_in_telemetry_is_raised_once() {
         matches!(
             w,
             What::ActuatorFault {
-                axis: shoal_msgs::Axis::Z
+                axis: shoal_msgs::Axis::Yaw,
+                thruster: Some(0),
             }
         )
     })
     .expect("raised");
     assert_eq!(r.level, Level::Alarm);
-    assert!(r.detail.contains("saturated"), "{}", r.detail);
+    assert!(r.detail.contains("front-right"), "{}", r.detail);
     let out = send(&mut h, 7.0, true);
     assert!(
         find(&out, |w| matches!(w, What::ActuatorFault { .. })).is_none(),

@@ -47,4 +47,14 @@ impl World for ScenarioWorld {
             .collect();
         self.run.actuate(commands).map_err(|e| e.to_string())
     }
+    fn actuate_timed(&mut self, commands: Vec<Vec<Received>>) -> Result<(), String> {
+        let commands = (commands.into_iter())
+            .map(|c| {
+                (c.into_iter())
+                    .map(|c| (c.after_s, (c.command, c.report)))
+                    .collect()
+            })
+            .collect();
+        self.run.actuate_timed(commands).map_err(|e| e.to_string())
+    }
 }

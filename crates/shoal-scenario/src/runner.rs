@@ -400,10 +400,7 @@ impl Run {
     /// autopilot applies them; before the first, the previous one holds). The newest is the
     /// lane's command of the tick (metrics, trace, what holds after); an empty list is a missed
     /// deadline. With a computation delay, the newest acts from t_k as in [`Run::actuate`].
-    pub fn actuate_timed(
-        &mut self,
-        commands: Vec<Vec<TimedCommand>>,
-    ) -> Result<(), ScenarioError> {
+    pub fn actuate_timed(&mut self, commands: Vec<Vec<TimedCommand>>) -> Result<(), ScenarioError> {
         let t = self.time_s();
         let period = self.period_s;
         let mut it = commands.into_iter();

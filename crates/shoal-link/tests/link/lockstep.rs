@@ -352,3 +352,113 @@ async fn a_lockstep_tank_waits_for_a_lagging_shore_and_not_for_a_gone_one() {
     }
     close(tank, CLOSE_TIMEOUT).await;
 }
+
+/// [`Echo`] that records every command of each real-time period with when it came.
+struct Timed {
+    echo: Echo,
+    periods: Vec<Vec<(f64, f64)>>,
+}
+
+impl World for Timed {
+    fn tick(&self) -> u64 {
+        self.echo.tick()
+    }
+    fn time_s(&self) -> f64 {
+        self.echo.time_s()
+    }
+    fn period_s(&self) -> f64 {
+        self.echo.period_s()
+    }
+    fn is_done(&self) -> bool {
+        self.echo.is_done()
+    }
+    fn sense(&mut self) -> Vec<SensorSample> {
+        self.echo.sense()
+    }
+    fn actuate(&mut self, _: Vec<Option<Received>>) -> Result<(), String> {
+        Err("a real-time tank gives every command of the period (actuate_timed)".into())
+    }
+    fn actuate_timed(&mut self, commands: Vec<Vec<Received>>) -> Result<(), String> {
+        let period = (commands[0].iter())
+            .map(|c| match &c.command.actuation {
+                Actuation::ThrustN(f) => (c.after_s, f[0]),
+                Actuation::Wrench(_) => (c.after_s, f64::NAN),
+            })
+            .collect();
+        self.periods.push(period);
+        self.echo.tick += 1;
+        Ok(())
+    }
+}
+
+/// An agent that answers each sample with two commands, thrust = [depth] and [depth + 0.5].
+async fn twice_agent(session: zenoh::Session, fleet: FleetId, id: VehicleId) {
+    let mut link = TankLink::declare(&session, &fleet, &id, Duration::from_secs(10))
+        .await
+        .unwrap();
+    let _token = session
+        .liveliness()
+        .declare_token(Key::vehicle(&fleet, &id, VehicleTopic::Alive).to_string())
+        .await
+        .unwrap();
+    while let Ok(Some(s)) = link.next_sample().await {
+        for extra in [0.0, 0.5] {
+            let cmd = ThrustCommand {
+                tick: s.tick,
+                t_s: s.t_s,
+                actuation: Actuation::ThrustN(vec![s.depth_m.unwrap() + extra]),
+            };
+            link.send(&cmd, None).await.unwrap();
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_real_time_tank_gets_every_command_of_a_period_with_when_it_came() {
+    let fleet = FleetId::new("t5").unwrap();
+    let ids = [VehicleId::new("v0").unwrap()];
+    let (tank, port) = open_loopback_router().await.unwrap();
+    let agent = open(loopback_client(port).unwrap(), OPEN_TIMEOUT)
+        .await
+        .unwrap();
+    let task = tokio::spawn(twice_agent(agent.clone(), fleet.clone(), ids[0].clone()));
+    let options = TankOptions {
+        pace: shoal_link::Pace::RealTime,
+        shore_lead_s: None,
+        ..TankOptions::lockstep()
+    };
+    let mut server = TankServer::declare(&tank, &fleet, &ids, options)
+        .await
+        .unwrap();
+    server.wait_for_agents().await.unwrap();
+    let n_ticks = 20;
+    let mut world = Timed {
+        echo: Echo {
+            tick: 0,
+            n_ticks,
+            n: 1,
+            log: Vec::new(),
+        },
+        periods: Vec::new(),
+    };
+    server.run(&mut world, |_| {}).await.unwrap();
+    assert_eq!(world.periods.len(), n_ticks as usize);
+    // Every command, in the order sent, none dropped for a newer one of the same period
+    // (the last tick's may come after the run); within a period, in arrival order.
+    let all: Vec<f64> = world.periods.iter().flatten().map(|c| c.1).collect();
+    let sent: Vec<f64> = (0..n_ticks)
+        .flat_map(|k| [k as f64, k as f64 + 0.5])
+        .collect();
+    assert!(all.len() >= sent.len() - 2, "{:?}", world.periods);
+    assert_eq!(all[..], sent[..all.len()], "{:?}", world.periods);
+    for p in &world.periods {
+        assert!(
+            p.windows(2).all(|w| w[0].0 <= w[1].0) && p.iter().all(|c| c.0 >= 0.0),
+            "{:?}",
+            world.periods
+        );
+    }
+    task.abort();
+    close(agent, CLOSE_TIMEOUT).await;
+    close(tank, CLOSE_TIMEOUT).await;
+}

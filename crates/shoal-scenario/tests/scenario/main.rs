@@ -5,4 +5,5 @@ mod collisions_and_open_loop;
 mod delays;
 mod paper_scenarios;
 mod summary_schema;
+mod timed_commands;
 mod validation;

@@ -1069,6 +1069,27 @@ mod tests {
                 },
                 "geofence.north_m",
             ),
+            (
+                FailsafeConfig {
+                    actuator_min_fit: 0.0,
+                    ..Default::default()
+                },
+                "failsafe.actuator_min_fit",
+            ),
+            (
+                FailsafeConfig {
+                    actuator_min_loss_fraction: 1.5,
+                    ..Default::default()
+                },
+                "failsafe.actuator_min_loss_fraction",
+            ),
+            (
+                FailsafeConfig {
+                    actuator_min_lost_thrust_n: -1.0,
+                    ..Default::default()
+                },
+                "failsafe.actuator_min_lost_thrust_n",
+            ),
         ] {
             let err = c.validate().unwrap_err().to_string();
             assert!(err.contains(field), "{err}");

@@ -11,12 +11,14 @@ use shoal_msgs::ControlReport;
 use shoal_msgs::{Actuation, FleetId, Key, SensorSample, ThrustCommand, VehicleId, VehicleTopic};
 
 /// A world of `n` "vehicles" whose sample carries the tick in `depth_m` and that records what
-/// it was commanded.
+/// it was commanded: per tick in lockstep (`log`), and in real time vehicle 0's every command
+/// of each period as (arrival after t_k, thrust) (`periods`).
 struct Echo {
     tick: u64,
     n_ticks: u64,
     n: usize,
     log: Vec<Vec<Option<Received>>>,
+    periods: Vec<Vec<(f64, f64)>>,
 }
 
 impl World for Echo {
@@ -42,6 +44,17 @@ impl World for Echo {
     }
     fn actuate(&mut self, commands: Vec<Option<Received>>) -> Result<(), String> {
         self.log.push(commands);
+        self.tick += 1;
+        Ok(())
+    }
+    fn actuate_timed(&mut self, commands: Vec<Vec<Received>>) -> Result<(), String> {
+        let period = (commands[0].iter())
+            .map(|c| match &c.command.actuation {
+                Actuation::ThrustN(f) => (c.after_s, f[0]),
+                Actuation::Wrench(_) => (c.after_s, f64::NAN),
+            })
+            .collect();
+        self.periods.push(period);
         self.tick += 1;
         Ok(())
     }
@@ -103,6 +116,7 @@ async fn lockstep_round_trips_every_tick_for_every_vehicle() {
         n_ticks: 50,
         n: 3,
         log: Vec::new(),
+        periods: Vec::new(),
     };
     let stats = server.run(&mut world, |_| {}).await.unwrap();
     assert_eq!(stats.ticks, 50);
@@ -161,6 +175,7 @@ async fn a_silent_agent_misses_its_deadlines_and_the_tank_goes_on() {
         n_ticks: 5,
         n: 2,
         log: Vec::new(),
+        periods: Vec::new(),
     };
     let stats = server.run(&mut world, |_| {}).await.unwrap();
     assert_eq!(stats.missed_deadlines, 5, "{stats:?}");
@@ -324,6 +339,7 @@ async fn a_lockstep_tank_waits_for_a_lagging_shore_and_not_for_a_gone_one() {
             n_ticks: 60,
             n: 1,
             log: Vec::new(),
+            periods: Vec::new(),
         },
         sent: sent.clone(),
         ahead_s: Vec::new(),
@@ -351,44 +367,6 @@ async fn a_lockstep_tank_waits_for_a_lagging_shore_and_not_for_a_gone_one() {
         close(s, CLOSE_TIMEOUT).await;
     }
     close(tank, CLOSE_TIMEOUT).await;
-}
-
-/// [`Echo`] that records every command of each real-time period with when it came.
-struct Timed {
-    echo: Echo,
-    periods: Vec<Vec<(f64, f64)>>,
-}
-
-impl World for Timed {
-    fn tick(&self) -> u64 {
-        self.echo.tick()
-    }
-    fn time_s(&self) -> f64 {
-        self.echo.time_s()
-    }
-    fn period_s(&self) -> f64 {
-        self.echo.period_s()
-    }
-    fn is_done(&self) -> bool {
-        self.echo.is_done()
-    }
-    fn sense(&mut self) -> Vec<SensorSample> {
-        self.echo.sense()
-    }
-    fn actuate(&mut self, _: Vec<Option<Received>>) -> Result<(), String> {
-        Err("a real-time tank gives every command of the period (actuate_timed)".into())
-    }
-    fn actuate_timed(&mut self, commands: Vec<Vec<Received>>) -> Result<(), String> {
-        let period = (commands[0].iter())
-            .map(|c| match &c.command.actuation {
-                Actuation::ThrustN(f) => (c.after_s, f[0]),
-                Actuation::Wrench(_) => (c.after_s, f64::NAN),
-            })
-            .collect();
-        self.periods.push(period);
-        self.echo.tick += 1;
-        Ok(())
-    }
 }
 
 /// An agent that answers each sample with two commands, thrust = [depth] and [depth + 0.5].
@@ -432,13 +410,11 @@ async fn a_real_time_tank_gets_every_command_of_a_period_with_when_it_came() {
         .unwrap();
     server.wait_for_agents().await.unwrap();
     let n_ticks = 20;
-    let mut world = Timed {
-        echo: Echo {
-            tick: 0,
-            n_ticks,
-            n: 1,
-            log: Vec::new(),
-        },
+    let mut world = Echo {
+        tick: 0,
+        n_ticks,
+        n: 1,
+        log: Vec::new(),
         periods: Vec::new(),
     };
     server.run(&mut world, |_| {}).await.unwrap();

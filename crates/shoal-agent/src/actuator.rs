@@ -58,7 +58,8 @@
 //! spiral scenario's GSTA gains chatters in yaw at its limit (tens of N·m each step) with a
 //! mean |e| growing from 0.000–0.035 to 0.10–0.16 rad, which the saturation rule alone flagged
 //! in 5 of 16 healthy vehicle-runs (docs/missions.md, "Fleet scenarios"); a real-time link's
-//! timing smears a few per cent of that chatter into the residual (0.66 N·m measured).
+//! timing smears a few per cent of that chatter into the residual (0.66 N·m of yaw measured
+//! on a healthy vehicle, when the real-time tank still applied only a period's newest command).
 //! Without a velocity measurement (LIRMIA III) the saturation rule runs alone.
 //!
 //! The default response is `carry_on` (flagged in telemetry, raised by the shore): the

@@ -60,8 +60,9 @@ impl World for Echo {
     }
 }
 
-/// An agent that answers each sample with thrust = [depth], and a report.
-async fn echo_agent(session: zenoh::Session, fleet: FleetId, id: VehicleId, answer: bool) {
+/// An agent that answers each sample with one command per entry of `extras`, thrust =
+/// [depth + extra], each with a report (`&[]`: it never answers).
+async fn echo_agent(session: zenoh::Session, fleet: FleetId, id: VehicleId, extras: &[f64]) {
     let mut link = TankLink::declare(&session, &fleet, &id, Duration::from_secs(10))
         .await
         .unwrap();
@@ -71,23 +72,22 @@ async fn echo_agent(session: zenoh::Session, fleet: FleetId, id: VehicleId, answ
         .await
         .unwrap();
     while let Ok(Some(s)) = link.next_sample().await {
-        if !answer {
-            continue;
+        for extra in extras {
+            let cmd = ThrustCommand {
+                tick: s.tick,
+                t_s: s.t_s,
+                actuation: Actuation::ThrustN(vec![s.depth_m.unwrap() + extra]),
+            };
+            let report = ControlReport {
+                wrench_body: [s.t_s; 6],
+                achieved_body: [0.0; 6],
+                saturated: [false; 6],
+                estimate: [0.0; 6],
+                rate: [0.0; 6],
+                fault: None,
+            };
+            link.send(&cmd, Some(&report)).await.unwrap();
         }
-        let cmd = ThrustCommand {
-            tick: s.tick,
-            t_s: s.t_s,
-            actuation: Actuation::ThrustN(vec![s.depth_m.unwrap()]),
-        };
-        let report = ControlReport {
-            wrench_body: [s.t_s; 6],
-            achieved_body: [0.0; 6],
-            saturated: [false; 6],
-            estimate: [0.0; 6],
-            rate: [0.0; 6],
-            fault: None,
-        };
-        link.send(&cmd, Some(&report)).await.unwrap();
     }
 }
 
@@ -105,7 +105,12 @@ async fn lockstep_round_trips_every_tick_for_every_vehicle() {
             .await
             .unwrap();
         sessions.push(s.clone());
-        agents.push(tokio::spawn(echo_agent(s, fleet.clone(), id.clone(), true)));
+        agents.push(tokio::spawn(echo_agent(
+            s,
+            fleet.clone(),
+            id.clone(),
+            &[0.0],
+        )));
     }
     let mut server = TankServer::declare(&tank, &fleet, &ids, TankOptions::lockstep())
         .await
@@ -155,12 +160,12 @@ async fn a_silent_agent_misses_its_deadlines_and_the_tank_goes_on() {
     ];
     let (tank, port) = open_loopback_router().await.unwrap();
     let mut sessions = Vec::new();
-    for (id, answer) in ids.iter().zip([true, false]) {
+    for (id, extras) in ids.iter().zip([&[0.0][..], &[]]) {
         let s = open(loopback_client(port).unwrap(), OPEN_TIMEOUT)
             .await
             .unwrap();
         sessions.push(s.clone());
-        tokio::spawn(echo_agent(s, fleet.clone(), id.clone(), answer));
+        tokio::spawn(echo_agent(s, fleet.clone(), id.clone(), extras));
     }
     let options = TankOptions {
         deadline: Duration::from_millis(20),
@@ -301,7 +306,7 @@ async fn a_lockstep_tank_waits_for_a_lagging_shore_and_not_for_a_gone_one() {
         agent.clone(),
         fleet.clone(),
         ids[0].clone(),
-        true,
+        &[0.0],
     ));
     let shore = open(loopback_client(port).unwrap(), OPEN_TIMEOUT)
         .await
@@ -369,28 +374,6 @@ async fn a_lockstep_tank_waits_for_a_lagging_shore_and_not_for_a_gone_one() {
     close(tank, CLOSE_TIMEOUT).await;
 }
 
-/// An agent that answers each sample with two commands, thrust = [depth] and [depth + 0.5].
-async fn twice_agent(session: zenoh::Session, fleet: FleetId, id: VehicleId) {
-    let mut link = TankLink::declare(&session, &fleet, &id, Duration::from_secs(10))
-        .await
-        .unwrap();
-    let _token = session
-        .liveliness()
-        .declare_token(Key::vehicle(&fleet, &id, VehicleTopic::Alive).to_string())
-        .await
-        .unwrap();
-    while let Ok(Some(s)) = link.next_sample().await {
-        for extra in [0.0, 0.5] {
-            let cmd = ThrustCommand {
-                tick: s.tick,
-                t_s: s.t_s,
-                actuation: Actuation::ThrustN(vec![s.depth_m.unwrap() + extra]),
-            };
-            link.send(&cmd, None).await.unwrap();
-        }
-    }
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_real_time_tank_gets_every_command_of_a_period_with_when_it_came() {
     let fleet = FleetId::new("t5").unwrap();
@@ -399,7 +382,12 @@ async fn a_real_time_tank_gets_every_command_of_a_period_with_when_it_came() {
     let agent = open(loopback_client(port).unwrap(), OPEN_TIMEOUT)
         .await
         .unwrap();
-    let task = tokio::spawn(twice_agent(agent.clone(), fleet.clone(), ids[0].clone()));
+    let task = tokio::spawn(echo_agent(
+        agent.clone(),
+        fleet.clone(),
+        ids[0].clone(),
+        &[0.0, 0.5],
+    ));
     let options = TankOptions {
         pace: shoal_link::Pace::RealTime,
         shore_lead_s: None,

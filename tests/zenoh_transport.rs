@@ -83,28 +83,47 @@ fn every_paper_scenario_is_bit_identical_over_zenoh() {
     }
 }
 
-/// The 32-vehicle benchmark fleet (`scenarios/bench/lockstep-32.toml`, 1000 ticks) over Zenoh:
-/// every vehicle completes its path without a failsafe or a contact, no tick misses its
-/// deadline, and the summary is bit-identical to the direct run's.
+/// The 32-vehicle benchmark fleet (`scenarios/bench/lockstep-32.toml`, 1000 ticks) over Zenoh,
+/// with the agents on one shared session (the default) and on one session each: every vehicle
+/// completes its path without a failsafe or a contact, no tick misses its deadline, and the
+/// summary is bit-identical to the direct run's.
 #[test]
 fn a_32_vehicle_fleet_over_zenoh_completes_as_it_does_directly() {
     let _one = crate::support::ONE_HEAVY_TEST.blocking_lock();
     let f = root().join("scenarios/bench/lockstep-32.toml");
     let f = f.to_str().unwrap();
-    let direct = summary(&shoal(&["run", f, "--json"]), f);
-    let zenoh = summary(&shoal(&["run", f, "--json", "--transport", "zenoh"]), f);
-    assert_eq!(zenoh["transport"], "zenoh");
-    assert_eq!(zenoh["ticks"], 1000);
-    assert_eq!(zenoh["missed_deadlines"], 0);
-    assert_eq!(zenoh["collisions"].as_array().map(Vec::len), Some(0));
-    let vehicles = zenoh["vehicles"].as_array().expect("vehicles");
-    assert_eq!(vehicles.len(), 32);
-    for v in vehicles {
-        assert_eq!(v["completed"], true, "{v}");
-        assert!(v["failsafe"].is_null(), "{v}");
+    let direct = comparable(summary(&shoal(&["run", f, "--json"]), f));
+    for sessions in ["shared", "each"] {
+        let args = [
+            "run",
+            f,
+            "--json",
+            "--transport",
+            "zenoh",
+            "--agent-sessions",
+            sessions,
+        ];
+        let zenoh = summary(&shoal(&args), f);
+        assert_eq!(zenoh["transport"], "zenoh", "{sessions}");
+        assert_eq!(zenoh["ticks"], 1000, "{sessions}");
+        assert_eq!(zenoh["missed_deadlines"], 0, "{sessions}");
+        assert_eq!(
+            zenoh["collisions"].as_array().map(Vec::len),
+            Some(0),
+            "{sessions}"
+        );
+        let vehicles = zenoh["vehicles"].as_array().expect("vehicles");
+        assert_eq!(vehicles.len(), 32, "{sessions}");
+        for v in vehicles {
+            assert_eq!(v["completed"], true, "{sessions}: {v}");
+            assert!(v["failsafe"].is_null(), "{sessions}: {v}");
+        }
+        let b = comparable(zenoh);
+        assert!(
+            direct == b,
+            "{sessions}: the transports disagree\ndirect: {direct}\nzenoh:  {b}"
+        );
     }
-    let (a, b) = (comparable(direct), comparable(zenoh));
-    assert!(a == b, "the transports disagree\ndirect: {a}\nzenoh:  {b}");
 }
 
 /// Kills a child process when dropped (a failing test leaves nothing running).

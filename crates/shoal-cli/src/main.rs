@@ -1,6 +1,7 @@
 //! `shoal`: the one command of the shoal AUV framework.
 //!
-//! main.rs only parses and dispatches. Each subcommand lives in its own module with an `Args`
+//! main.rs only parses and dispatches (and, for `shoal run --transport zenoh`, puts Zenoh on one
+//! thread: [`shoal_link::session::ONE_THREAD_ZENOH_RUNTIME`]). Each subcommand lives in its own module with an `Args`
 //! type (clap derive) and a `run(&Args) -> CommandResult`; to add one (`run`, `agent`, `shore`,
 //! `tank`, `certs`, `router`, …), add a module, a variant to [`Command`] and one match arm in [`dispatch`].
 
@@ -101,6 +102,19 @@ fn init_logs() {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Command::Run(args) = &cli.command
+        && args.uses_zenoh()
+        && std::env::var_os("ZENOH_RUNTIME").is_none()
+    {
+        // SAFETY: no other thread exists yet (nothing has started one: argument parsing
+        // only), so nothing reads the environment while it is written.
+        unsafe {
+            std::env::set_var(
+                "ZENOH_RUNTIME",
+                shoal_link::session::ONE_THREAD_ZENOH_RUNTIME,
+            )
+        };
+    }
     init_logs();
     match dispatch(&cli.command) {
         Ok(code) => code,

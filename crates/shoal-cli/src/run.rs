@@ -35,10 +35,29 @@ pub struct RunArgs {
     #[arg(long, value_name = "N")]
     pub seed: Option<u64>,
     /// How samples and commands travel: `direct` (in-process calls, the fast default) or
-    /// `zenoh` (the tank and every agent in this process, each with its own Zenoh session on
+    /// `zenoh` (the tank, every agent and a shore in this process, over Zenoh sessions on
     /// 127.0.0.1; metrics bit-identical to direct)
     #[arg(long, value_enum, default_value_t = TransportArg::Direct)]
     pub transport: TransportArg,
+    /// With `--transport zenoh`: the agents share one Zenoh session (`shared`, as agents
+    /// hosted by one process would: one link, batched) or have one each (`each`, the shape
+    /// of a deployment with one `shoal agent` per vehicle)
+    #[arg(long, value_enum, default_value_t = AgentSessionsArg::Shared)]
+    pub agent_sessions: AgentSessionsArg,
+}
+
+/// `--agent-sessions`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum AgentSessionsArg {
+    Shared,
+    Each,
+}
+
+impl RunArgs {
+    /// Whether this run opens Zenoh sessions (all in this process).
+    pub fn uses_zenoh(&self) -> bool {
+        self.transport == TransportArg::Zenoh
+    }
 }
 
 /// `--transport`.
@@ -99,11 +118,21 @@ pub fn run(args: &RunArgs) -> CommandResult {
                 }
                 None => std::env::temp_dir().join(format!("shoal-run-{}.mcap", std::process::id())),
             };
-            let zrun = rt.block_on(shoal_sim::run_in_process(&scenario, run, &record, |tick| {
-                if tick % 16 == 0 {
-                    bar.set_position(tick);
-                }
-            }));
+            let sessions = match args.agent_sessions {
+                AgentSessionsArg::Shared => shoal_sim::AgentSessions::Shared,
+                AgentSessionsArg::Each => shoal_sim::AgentSessions::Each,
+            };
+            let zrun = rt.block_on(shoal_sim::run_in_process(
+                &scenario,
+                run,
+                &record,
+                sessions,
+                |tick| {
+                    if tick % 16 == 0 {
+                        bar.set_position(tick);
+                    }
+                },
+            ));
             if args.out.is_none() {
                 let _ = std::fs::remove_file(&record);
             }

@@ -8,7 +8,11 @@
 //! (`shoal_link::Qos::Lockstep`: block on congestion, real-time priority, batched) and
 //! callbacks, as `TankServer` and `AgentNode::declare_on_tank` do. n = 1 is one round trip;
 //! n = 16 and 32 are what a lockstep tick of that many vehicles costs without JSON, control
-//! or physics. docs/performance.md ("Lockstep over Zenoh") reports them beside the ticks/s.
+//! or physics. `each` gives every client its own session (one `shoal agent` per vehicle),
+//! `shared` puts all n on one client session, as `shoal run --transport zenoh` hosts its agents
+//! by default (`shoal_sim::AgentSessions`). Zenoh runs on one thread, as in `shoal run`
+//! (`session::ONE_THREAD_ZENOH_RUNTIME`, unless `ZENOH_RUNTIME` is set).
+//! docs/performance.md ("Lockstep over Zenoh") reports them beside the ticks/s.
 //!
 //! cargo bench -p shoal-link --bench roundtrip
 
@@ -16,7 +20,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group};
 use shoal_link::session;
 use tokio::sync::Notify;
 use zenoh::key_expr::KeyExpr;
@@ -49,7 +53,14 @@ async fn publisher(s: &Session, key: String) -> Publisher<'static> {
         .expect("declare a publisher")
 }
 
-async fn fleet(n: usize) -> Fleet {
+/// The clients' sessions: one each, or one for all.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Sessions {
+    Each,
+    Shared,
+}
+
+async fn fleet(n: usize, sessions: Sessions) -> Fleet {
     let (router, port) = session::open_loopback_router()
         .await
         .expect("open a router");
@@ -76,11 +87,21 @@ async fn fleet(n: usize) -> Fleet {
         .await
         .expect("subscribe to the answers");
     let (mut clients, mut pings, mut echoes) = (Vec::new(), Vec::new(), Vec::new());
-    for i in 0..n {
+    let open_client = async || {
         let config = session::loopback_client(port).expect("a client config");
-        let c = session::open(config, session::OPEN_TIMEOUT)
+        session::open(config, session::OPEN_TIMEOUT)
             .await
-            .expect("open a client");
+            .expect("open a client")
+    };
+    let shared = match sessions {
+        Sessions::Shared => Some(open_client().await),
+        Sessions::Each => None,
+    };
+    for i in 0..n {
+        let c = match &shared {
+            Some(s) => s.clone(),
+            None => open_client().await,
+        };
         let back = publisher(&c, format!("bench/{i}/pong")).await;
         let echo = c
             .declare_subscriber(format!("bench/{i}/ping"))
@@ -90,9 +111,12 @@ async fn fleet(n: usize) -> Fleet {
             .await
             .expect("subscribe to the pings");
         pings.push(publisher(&router, format!("bench/{i}/ping")).await);
-        clients.push(c);
+        if shared.is_none() {
+            clients.push(c);
+        }
         echoes.push(echo);
     }
+    clients.extend(shared);
     for p in &pings {
         let listener = p.matching_listener().await.expect("a matching listener");
         if !p
@@ -143,9 +167,19 @@ fn roundtrip(c: &mut Criterion) {
         .build()
         .expect("a runtime");
     let mut g = c.benchmark_group("zenoh_round_trip");
-    for n in [1, 16, 32] {
-        let mut f = rt.block_on(fleet(n));
-        g.bench_function(format!("{n}_clients"), |b| {
+    for (n, sessions) in [
+        (1, Sessions::Each),
+        (16, Sessions::Each),
+        (16, Sessions::Shared),
+        (32, Sessions::Each),
+        (32, Sessions::Shared),
+    ] {
+        let mut f = rt.block_on(fleet(n, sessions));
+        let name = match sessions {
+            Sessions::Each => format!("{n}_clients"),
+            Sessions::Shared => format!("{n}_clients_one_session"),
+        };
+        g.bench_function(name, |b| {
             b.iter(|| {
                 rt.block_on(async {
                     tokio::time::timeout(EXCHANGE_TIMEOUT, f.exchange())
@@ -164,4 +198,12 @@ fn roundtrip(c: &mut Criterion) {
 }
 
 criterion_group!(benches, roundtrip);
-criterion_main!(benches);
+
+fn main() {
+    if std::env::var_os("ZENOH_RUNTIME").is_none() {
+        // SAFETY: no thread has been started yet: nothing reads the environment meanwhile.
+        unsafe { std::env::set_var("ZENOH_RUNTIME", session::ONE_THREAD_ZENOH_RUNTIME) };
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

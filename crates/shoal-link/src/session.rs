@@ -22,6 +22,15 @@ pub const OPEN_TIMEOUT: Duration = Duration::from_secs(10);
 /// How long [`close`] waits by default (Zenoh's own bound is 10 s).
 pub const CLOSE_TIMEOUT: Duration = Duration::from_secs(3);
 
+/// Zenoh's runtimes on one thread: the `ZENOH_RUNTIME` that `shoal run --transport zenoh`
+/// (unless one is set) and the round-trip bench use. Every session of an in-process fleet lives
+/// in one process, and one thread hands a message from session to session without waking
+/// another: with Zenoh's default pools (two receiving threads, one sending, one accepting) a
+/// 16-vehicle lockstep tick cost about 42 context switches, on one thread about 5
+/// (docs/performance.md). Zenoh reads the variable once, when it first starts a runtime, so it
+/// must be in the environment before the process opens any session.
+pub const ONE_THREAD_ZENOH_RUNTIME: &str = "(rx: (handover: app), tx: (handover: app), acc: (handover: app), net: (handover: app), app: (worker_threads: 1))";
+
 fn insert(config: &mut Config, key: &str, json5: &str) -> Result<(), LinkError> {
     config
         .insert_json5(key, json5)
@@ -38,6 +47,14 @@ fn base(mode: &str) -> Result<Config, LinkError> {
     Ok(c)
 }
 
+/// The loopback sessions' sending: a batch goes out as soon as the link's sending task looks
+/// at it. Zenoh's default (`batching/time_limit` 1 ms) holds a batch that is still being
+/// filled for up to 1 ms: a lockstep tick's burst of samples, or of commands on a shared
+/// agents' session, then waited for it (docs/performance.md).
+fn send_at_once(c: &mut Config) -> Result<(), LinkError> {
+    insert(c, "transport/link/tx/queue/batching/time_limit", "0")
+}
+
 /// A router listening only on `tcp/127.0.0.1:port`.
 pub fn loopback_router(port: u16) -> Result<Config, LinkError> {
     let mut c = base("router")?;
@@ -47,6 +64,7 @@ pub fn loopback_router(port: u16) -> Result<Config, LinkError> {
         &format!("[\"tcp/127.0.0.1:{port}\"]"),
     )?;
     insert(&mut c, "connect/endpoints", "[]")?;
+    send_at_once(&mut c)?;
     Ok(c)
 }
 
@@ -61,6 +79,7 @@ pub fn loopback_client(router_port: u16) -> Result<Config, LinkError> {
     )?;
     // Fail fast if the router is not there rather than retrying for ever.
     insert(&mut c, "connect/timeout_ms", "5000")?;
+    send_at_once(&mut c)?;
     Ok(c)
 }
 

@@ -120,13 +120,29 @@ pub struct ZenohRun {
     pub total_s: f64,
 }
 
-/// `shoal run SCENARIO --transport zenoh`: the tank and every agent in this process, each
-/// with its own Zenoh session on 127.0.0.1 (the tank a router on a free port, the agents its
-/// clients; no multicast scouting), lockstep with generous deadlines.
+/// How the agents of an in-process fleet reach the tank's router.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AgentSessions {
+    /// One client session for all of them, as agents hosted by one process (one simulation
+    /// host) would share it: one loopback link, so Zenoh batches a tick's 16 samples into one
+    /// write and the 16 commands into another. Each agent keeps its own keys, publishers,
+    /// subscriber and liveliness token.
+    #[default]
+    Shared,
+    /// A client session each, the shape of a deployment (one `shoal agent` process per
+    /// vehicle, docs/deploy.md): one link, one read and one write per agent and message.
+    Each,
+}
+
+/// `shoal run SCENARIO --transport zenoh`: the tank and every agent in this process over Zenoh
+/// on 127.0.0.1 (the tank a router on a free port, the agents its clients, in one shared
+/// session or one each: [`AgentSessions`]; the shore a client of its own; no multicast
+/// scouting), lockstep with generous deadlines.
 pub async fn run_in_process(
     scenario: &Scenario,
     run: Run,
     shore_record: &Path,
+    sessions: AgentSessions,
     progress: impl FnMut(u64),
 ) -> Result<ZenohRun, Box<dyn std::error::Error>> {
     let t0 = Instant::now();
@@ -135,10 +151,19 @@ pub async fn run_in_process(
     let mission = scenario_mission(scenario, &lanes, &fleet)?;
     let (tank_session, port) = session::open_loopback_router().await?;
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
-    let mut sessions = Vec::new();
+    let mut agent_sessions = Vec::new();
     let mut nodes = Vec::new();
+    let shared = match sessions {
+        AgentSessions::Shared => {
+            Some(session::open(session::loopback_client(port)?, OPEN_TIMEOUT).await?)
+        }
+        AgentSessions::Each => None,
+    };
     for lane in &lanes {
-        let s = session::open(session::loopback_client(port)?, OPEN_TIMEOUT).await?;
+        let s = match &shared {
+            Some(s) => s.clone(),
+            None => session::open(session::loopback_client(port)?, OPEN_TIMEOUT).await?,
+        };
         let setup = scenario.agent_setup(lane)?;
         let agent = setup.agent(0.0)?;
         let config = NodeConfig {
@@ -155,8 +180,11 @@ pub async fn run_in_process(
         nodes.push(tokio::spawn(node.run(async move {
             let _ = stop.wait_for(|s| *s).await;
         })));
-        sessions.push(s);
+        if shared.is_none() {
+            agent_sessions.push(s);
+        }
     }
+    agent_sessions.extend(shared);
     let mut world = ScenarioWorld::new(run);
     let mut server =
         TankServer::declare(&tank_session, &fleet, world.ids(), TankOptions::lockstep()).await?;
@@ -240,7 +268,10 @@ pub async fn run_in_process(
         .filter(|r| r.level != Level::Info)
         .count();
     drop(server);
-    for s in sessions.into_iter().chain([shore_session, tank_session]) {
+    for s in agent_sessions
+        .into_iter()
+        .chain([shore_session, tank_session])
+    {
         session::close(s, CLOSE_TIMEOUT).await;
     }
     Ok(ZenohRun {
@@ -342,23 +373,29 @@ wrench_body = [0.0, 0.0, 0.0, 0.0, 0.0, 1.5]
         let scenario = Scenario::parse(YAW_SHORT, Path::new("yaw-short.toml")).unwrap();
         let mut direct = Run::new(&scenario, None).unwrap();
         direct.run_to_end(|_, _| {}).unwrap();
-        let record = std::env::temp_dir().join(format!("shoal-sim-{}.mcap", std::process::id()));
-        let world = Run::world(&scenario, None).unwrap();
-        let zrun = run_in_process(&scenario, world, &record, |_| {})
-            .await
-            .unwrap_or_else(|e| panic!("{e}"));
-        let _ = std::fs::remove_file(&record);
-        assert_eq!(zrun.stats.missed_deadlines, 0);
-        assert_eq!(zrun.agents.len(), 2);
-        assert!(zrun.shore.recorded > 0, "the shore recorded nothing");
-        let (a, b) = (
-            comparable(&direct.summary(Transport::Direct, 0.0)),
-            comparable(&zrun.run.summary(Transport::Zenoh, 0.0)),
-        );
-        assert!(
-            a == b,
-            "zenoh disagrees with direct\ndirect: {a}\nzenoh:  {b}"
-        );
+        let a = comparable(&direct.summary(Transport::Direct, 0.0));
+        for sessions in [AgentSessions::Shared, AgentSessions::Each] {
+            let record = std::env::temp_dir().join(format!(
+                "shoal-sim-{}-{sessions:?}.mcap",
+                std::process::id()
+            ));
+            let world = Run::world(&scenario, None).unwrap();
+            let zrun = run_in_process(&scenario, world, &record, sessions, |_| {})
+                .await
+                .unwrap_or_else(|e| panic!("{sessions:?}: {e}"));
+            let _ = std::fs::remove_file(&record);
+            assert_eq!(zrun.stats.missed_deadlines, 0, "{sessions:?}");
+            assert_eq!(zrun.agents.len(), 2, "{sessions:?}");
+            assert!(
+                zrun.shore.recorded > 0,
+                "{sessions:?}: the shore recorded nothing"
+            );
+            let b = comparable(&zrun.run.summary(Transport::Zenoh, 0.0));
+            assert!(
+                a == b,
+                "{sessions:?}: zenoh disagrees with direct\ndirect: {a}\nzenoh:  {b}"
+            );
+        }
     }
 
     #[test]

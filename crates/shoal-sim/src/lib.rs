@@ -8,7 +8,8 @@
 //! - [`world`]: [`ScenarioWorld`], a scenario's [`shoal_scenario::runner::Run`] as the tank
 //!   link's [`shoal_link::World`] (`shoal tank`).
 //! - [`fleet`]: [`fleet::run_in_process`], the whole fleet of `shoal run --transport zenoh` in
-//!   one process (tank, one agent per lane, a shore, each with its own loopback session);
+//!   one process (tank, one agent per lane, a shore, over loopback sessions: the agents' shared or
+//!   one each, [`fleet::AgentSessions`]);
 //!   [`fleet::scenario_mission`], the shore mission a scenario implies; and
 //!   [`fleet::assign_scenario_paths`], `shoal tank` assigning the paths itself.
 //! - [`mavlink`]: [`mavlink::run_mavlink_tank`], `shoal tank --mavlink`: every vehicle behind
@@ -22,6 +23,8 @@ pub mod fleet;
 pub mod mavlink;
 pub mod world;
 
-pub use fleet::{ZenohRun, assign_scenario_paths, query_ack, run_in_process, scenario_mission};
+pub use fleet::{
+    AgentSessions, ZenohRun, assign_scenario_paths, query_ack, run_in_process, scenario_mission,
+};
 pub use mavlink::{MavlinkRun, MavlinkTankOptions, run_mavlink_tank};
 pub use world::ScenarioWorld;

@@ -126,6 +126,53 @@ fn a_32_vehicle_fleet_over_zenoh_completes_as_it_does_directly() {
     }
 }
 
+/// Two hundred agents on the in-process fleet's one shared session (on Zenoh's one thread)
+/// run as they do directly, and no link is blocked: when the shore leaves at the end while
+/// agents still run, every one of them publishes a failsafe transition from the same callback
+/// batch, which blocked the agents' link for 5 s until Zenoh closed it ("Unable to push non
+/// droppable network message ... Closing transport!") when those were `express`. Whether the
+/// agents are still running then is a race; the deterministic check of that put is
+/// `shoal-link`'s `one_thread` test.
+#[test]
+fn two_hundred_agents_on_one_session_run_as_they_do_directly() {
+    let _one = crate::support::ONE_HEAVY_TEST.blocking_lock();
+    let dir = std::env::temp_dir().join(format!("shoal-200-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut text_toml = String::from(
+        "name = \"lockstep-200\"\nduration_s = 2.0\ncontrol_period_s = 0.05\nseed = 1\n\
+         controllers = [\"gsta\"]\n\n[tank]\nsize_m = [80.0, 80.0]\ndepth_m = 5.0\n",
+    );
+    for i in 0..200 {
+        let (x, y) = (-37.5 + 5.0 * (i % 15) as f64, -37.5 + 5.0 * (i / 15) as f64);
+        text_toml += &format!(
+            "\n[[vehicles]]\nid = \"auv{i}\"\nmodel = \"lirmia3\"\n\
+             initial = {{ position_m = [{x:.1}, {y:.1}, 2.0], attitude_deg = [0.0, 0.0, 100.0] }}\n\
+             gains.preset = \"paper-table2\"\n\
+             path.z = {{ type = \"sine\", offset = 2.0, amplitude = 0.5, period_s = 20.0 }}\n\
+             path.yaw = {{ type = \"constant\", value = 100.0 }}\n"
+        );
+    }
+    let f = dir.join("lockstep-200.toml");
+    write(&f, &text_toml);
+    let f = f.to_str().unwrap();
+    let direct = comparable(summary(&shoal(&["run", f, "--json"]), f));
+    let out = shoal(&["run", f, "--json", "--transport", "zenoh"]);
+    let stderr = text(&out.stderr);
+    let zenoh = summary(&out, f);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(
+        !stderr.contains("Unable to push") && !stderr.contains("Closing transport"),
+        "a link was blocked: {stderr}"
+    );
+    assert_eq!(zenoh["missed_deadlines"], 0);
+    assert_eq!(zenoh["vehicles"].as_array().map(Vec::len), Some(200));
+    let b = comparable(zenoh);
+    assert!(
+        direct == b,
+        "the transports disagree\ndirect: {direct}\nzenoh:  {b}"
+    );
+}
+
 /// Kills a child process when dropped (a failing test leaves nothing running).
 struct Reaper(Vec<Child>);
 

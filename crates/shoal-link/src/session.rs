@@ -47,12 +47,24 @@ fn base(mode: &str) -> Result<Config, LinkError> {
     Ok(c)
 }
 
-/// The loopback sessions' sending: a batch goes out as soon as the link's sending task looks
-/// at it. Zenoh's default (`batching/time_limit` 1 ms) holds a batch that is still being
-/// filled for up to 1 ms: a lockstep tick's burst of samples, or of commands on a shared
-/// agents' session, then waited for it (docs/performance.md).
-fn send_at_once(c: &mut Config) -> Result<(), LinkError> {
-    insert(c, "transport/link/tx/queue/batching/time_limit", "0")
+/// The loopback sessions' sending queues, for lockstep bursts.
+///
+/// A batch goes out as soon as the link's sending task looks at it: Zenoh's default
+/// (`batching/time_limit` 1 ms) holds a batch still being filled for up to 1 ms, and a tick's
+/// burst of samples, or of commands on a shared agents' session, waited for it
+/// (docs/performance.md). And the real-time queue (the lockstep link's priority) holds 16
+/// batches of 64 KiB instead of 2: on [`ONE_THREAD_ZENOH_RUNTIME`] the agents of a shared
+/// session put a whole tick's commands from their callbacks before the link's sending task can
+/// run on the same thread, and a blocking put into a full queue would wait for a task that
+/// cannot run. 1 MiB is about 1 500 commands with their control reports (~700 bytes each).
+/// Batches are allocated when used.
+fn lockstep_queues(c: &mut Config) -> Result<(), LinkError> {
+    insert(c, "transport/link/tx/queue/batching/time_limit", "0")?;
+    insert(
+        c,
+        "transport/link/tx/queue/size",
+        "{control: 16, real_time: 16, interactive_high: 16, interactive_low: 16, data_high: 16, data: 16, data_low: 16, background: 16}",
+    )
 }
 
 /// A router listening only on `tcp/127.0.0.1:port`.
@@ -64,7 +76,7 @@ pub fn loopback_router(port: u16) -> Result<Config, LinkError> {
         &format!("[\"tcp/127.0.0.1:{port}\"]"),
     )?;
     insert(&mut c, "connect/endpoints", "[]")?;
-    send_at_once(&mut c)?;
+    lockstep_queues(&mut c)?;
     Ok(c)
 }
 
@@ -79,7 +91,7 @@ pub fn loopback_client(router_port: u16) -> Result<Config, LinkError> {
     )?;
     // Fail fast if the router is not there rather than retrying for ever.
     insert(&mut c, "connect/timeout_ms", "5000")?;
-    send_at_once(&mut c)?;
+    lockstep_queues(&mut c)?;
     Ok(c)
 }
 

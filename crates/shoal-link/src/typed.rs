@@ -23,8 +23,14 @@ use crate::error::LinkError;
 /// How a stream is sent.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Qos {
-    /// Commands, sensor samples, failsafe transitions, the clock: never dropped
-    /// (`CongestionControl::Block`), not batched (express), high priority.
+    /// Failsafe transitions: never dropped (`CongestionControl::Block`), high priority,
+    /// batched like the lockstep link. Not `express`: an express message takes a batch of its
+    /// own, and agents sharing one session on one Zenoh thread (the in-process fleet,
+    /// `shoal_sim::AgentSessions::Shared`) that all change state in one go — e.g. when the
+    /// shore's token goes away — put more of them from their callbacks than the link's queue
+    /// has batches; the put then waited for the sending task of that same thread (5 s, until
+    /// Zenoh closed the link). Batched, a 64 KiB batch holds a few hundred; on an idle link a
+    /// message is sent at once either way.
     Control,
     /// State and telemetry: dropped under congestion rather than delaying control traffic.
     Status,
@@ -62,7 +68,7 @@ impl<M: Message> Outbox<M> {
             Qos::Control => builder
                 .congestion_control(CongestionControl::Block)
                 .priority(Priority::RealTime)
-                .express(true),
+                .express(false),
             Qos::Status => builder
                 .congestion_control(CongestionControl::Drop)
                 .priority(Priority::Data),

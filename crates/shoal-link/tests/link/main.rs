@@ -3,3 +3,4 @@
 
 mod agent_node;
 mod lockstep;
+mod one_thread;

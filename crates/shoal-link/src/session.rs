@@ -52,12 +52,12 @@ fn base(mode: &str) -> Result<Config, LinkError> {
 /// A batch goes out as soon as the link's sending task looks at it: Zenoh's default
 /// (`batching/time_limit` 1 ms) holds a batch still being filled for up to 1 ms, and a tick's
 /// burst of samples, or of commands on a shared agents' session, waited for it
-/// (docs/performance.md). And the real-time queue (the lockstep link's priority) holds 16
-/// batches of 64 KiB instead of 2: on [`ONE_THREAD_ZENOH_RUNTIME`] the agents of a shared
-/// session put a whole tick's commands from their callbacks before the link's sending task can
-/// run on the same thread, and a blocking put into a full queue would wait for a task that
-/// cannot run. 1 MiB is about 1 500 commands with their control reports (~700 bytes each).
-/// Batches are allocated when used.
+/// (docs/performance.md). And every priority's queue holds 16 batches of 64 KiB instead of 2:
+/// on [`ONE_THREAD_ZENOH_RUNTIME`] the agents of a shared session put a whole tick's commands
+/// and states from their callbacks before the link's sending task can run on the same thread;
+/// a blocking put into a full queue would wait for a task that cannot run, and a dropping one
+/// (state, telemetry) would wait 1 ms and drop. 1 MiB is about 1 500 commands with their
+/// control reports (~700 bytes each). Batches are allocated when used.
 fn lockstep_queues(c: &mut Config) -> Result<(), LinkError> {
     insert(c, "transport/link/tx/queue/batching/time_limit", "0")?;
     insert(

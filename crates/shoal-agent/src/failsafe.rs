@@ -639,7 +639,7 @@ impl Failsafe {
                 !before.link_lost && self.faults.link_lost,
                 c.on_link_loss,
                 FailsafeCause::ShoreLinkLost,
-                "no shore heartbeat or liveliness",
+                "no shore heartbeat",
             ),
             (
                 !before.sensor_timeout && self.faults.sensor_timeout,
@@ -680,6 +680,10 @@ impl Failsafe {
     fn describe(&self, cause: FailsafeCause, what: &str) -> String {
         let c = &self.config;
         match cause {
+            // Which of the two: a token that went away says nothing about a timeout.
+            FailsafeCause::ShoreLinkLost if self.shore_alive == Some(false) => {
+                "the shore's liveliness token is gone".to_owned()
+            }
             FailsafeCause::ShoreLinkLost => format!("{what} for more than {} s", c.link_timeout_s),
             FailsafeCause::SensorTimeout => {
                 format!("{what} for more than {} s", c.sensor_timeout_s)
@@ -1124,6 +1128,31 @@ mod tests {
             [(M::Surfacing, M::Nominal, C::OperatorResume)]
         );
         assert!(f.active().is_empty());
+    }
+
+    #[test]
+    fn a_lost_link_says_whether_the_token_went_or_the_heartbeats_stopped() {
+        let details = |actions: &[Action]| -> Vec<String> {
+            (actions.iter())
+                .filter_map(|a| match a {
+                    Action::Publish(t) => Some(t.detail.clone()),
+                    _ => None,
+                })
+                .collect()
+        };
+        let mut f = armed(FailsafeConfig::default());
+        let out = f.handle(Event::ShoreAlive(false), 0.1);
+        assert_eq!(transitions(&out), [(M::Nominal, M::Hold, C::ShoreLinkLost)]);
+        assert_eq!(details(&out), ["the shore's liveliness token is gone"]);
+        let mut f = armed(FailsafeConfig::default());
+        let timeout = f.config().link_timeout_s;
+        let out: Vec<Action> = (1..=51)
+            .flat_map(|k| f.handle(obs(2.0, 0.5), k as f64 * 0.1))
+            .collect();
+        assert_eq!(
+            details(&out),
+            [format!("no shore heartbeat for more than {timeout} s")]
+        );
     }
 
     #[test]

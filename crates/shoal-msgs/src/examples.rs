@@ -212,7 +212,7 @@ pub fn failsafe_transition() -> FailsafeTransition {
         cause: FailsafeCause::ShoreLinkLost,
         alarm: false,
         active: vec![FailsafeCause::ShoreLinkLost],
-        detail: "no shore heartbeat or liveliness for more than 5 s".into(),
+        detail: "no shore heartbeat for more than 5 s".into(),
     }
 }
 

@@ -1,9 +1,10 @@
 //! `shoal`: the one command of the shoal AUV framework.
 //!
 //! main.rs only parses and dispatches (and, for `shoal run --transport zenoh`, puts Zenoh on one
-//! thread: [`shoal_link::session::ONE_THREAD_ZENOH_RUNTIME`]). Each subcommand lives in its own module with an `Args`
-//! type (clap derive) and a `run(&Args) -> CommandResult`; to add one (`run`, `agent`, `shore`,
-//! `tank`, `certs`, `router`, …), add a module, a variant to [`Command`] and one match arm in [`dispatch`].
+//! thread: [`shoal_link::session::ONE_THREAD_ZENOH_RUNTIME`]). Each subcommand lives in its own
+//! module with an `Args` type (clap derive) and a `run(&Args) -> CommandResult`; to add one
+//! (`run`, `agent`, `shore`, `tank`, `certs`, `router`, …), add a module, a variant to
+//! [`Command`] and one match arm in [`dispatch`].
 
 use std::process::ExitCode;
 

@@ -105,16 +105,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     if let Command::Run(args) = &cli.command
         && args.uses_zenoh()
-        && std::env::var_os("ZENOH_RUNTIME").is_none()
     {
-        // SAFETY: no other thread exists yet (nothing has started one: argument parsing
-        // only), so nothing reads the environment while it is written.
-        unsafe {
-            std::env::set_var(
-                "ZENOH_RUNTIME",
-                shoal_link::session::ONE_THREAD_ZENOH_RUNTIME,
-            )
-        };
+        // SAFETY: no other thread exists yet (argument parsing starts none).
+        unsafe { shoal_link::session::use_one_zenoh_thread() };
     }
     init_logs();
     match dispatch(&cli.command) {

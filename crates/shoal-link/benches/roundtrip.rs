@@ -200,10 +200,8 @@ fn roundtrip(c: &mut Criterion) {
 criterion_group!(benches, roundtrip);
 
 fn main() {
-    if std::env::var_os("ZENOH_RUNTIME").is_none() {
-        // SAFETY: no thread has been started yet: nothing reads the environment meanwhile.
-        unsafe { std::env::set_var("ZENOH_RUNTIME", session::ONE_THREAD_ZENOH_RUNTIME) };
-    }
+    // SAFETY: no thread has been started yet.
+    unsafe { session::use_one_zenoh_thread() };
     benches();
     Criterion::default().configure_from_args().final_summary();
 }

@@ -31,6 +31,20 @@ pub const CLOSE_TIMEOUT: Duration = Duration::from_secs(3);
 /// must be in the environment before the process opens any session.
 pub const ONE_THREAD_ZENOH_RUNTIME: &str = "(rx: (handover: app), tx: (handover: app), acc: (handover: app), net: (handover: app), app: (worker_threads: 1))";
 
+/// Puts [`ONE_THREAD_ZENOH_RUNTIME`] into `ZENOH_RUNTIME`, unless the variable is set already
+/// (a user's own choice wins).
+///
+/// # Safety
+///
+/// No other thread may exist yet: writing the environment while another thread reads it is
+/// undefined behaviour. Call it first thing in `main`.
+pub unsafe fn use_one_zenoh_thread() {
+    if std::env::var_os("ZENOH_RUNTIME").is_none() {
+        // SAFETY: the caller guarantees that this is the only thread.
+        unsafe { std::env::set_var("ZENOH_RUNTIME", ONE_THREAD_ZENOH_RUNTIME) };
+    }
+}
+
 fn insert(config: &mut Config, key: &str, json5: &str) -> Result<(), LinkError> {
     config
         .insert_json5(key, json5)

@@ -122,7 +122,7 @@ impl<M: Message> Outbox<M> {
         encode_into(&mut self.buf, &header, body)?;
         let payload = ZBytes::from(self.buf.as_slice());
         // The publisher's encoding, `application/json`. The attachment has no encoding in
-        // Zenoh; a control report is JSON too (docs/protocol.md §10.4).
+        // Zenoh; a control report has its own fixed layout (docs/protocol.md §10.4).
         let put = self.publisher.put(payload);
         let result = match attachment {
             Some(a) => put.attachment(a).wait(),

@@ -76,6 +76,23 @@ fn codec(c: &mut Criterion) {
         })
     });
 
+    // The attachment of every thrust command: its own layout, not JSON (report.rs).
+    let report = ControlReport {
+        wrench_body: [0.1 + 0.2, -3.25, 12.5, 0.0, 0.0125, -0.8],
+        achieved_body: [0.3, -3.25, 12.0, 0.0, 0.0125, -0.8],
+        saturated: [false, false, true, false, false, false],
+        estimate: [0.4172, -1.2093, 1.9731, 0.001, -0.002, 1.745],
+        rate: [0.0132, -0.0021, 0.1512, 0.0011, -0.0007, 0.0003],
+        fault: None,
+    };
+    let bytes = report.encode();
+    c.bench_function(&format!("control_report/encode ({} B)", bytes.len()), |b| {
+        b.iter(|| black_box(&report).encode())
+    });
+    c.bench_function("control_report/decode", |b| {
+        b.iter(|| ControlReport::decode(black_box(&bytes)).unwrap())
+    });
+
     // The full receive path of the agent: key parse, decode, sender, freshness and sequence checks.
     let key = Key::tank(&examples::fleet(), &examples::vehicle(), TankTopic::Sensors).to_string();
     let mut seq = Sequencer::new(NodeId::tank());

@@ -179,3 +179,33 @@ fn a_malformed_scenario_fails_with_file_line_and_field() {
     assert!(stderr.contains(&want), "want `{want}` in: {stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_chain_cpu_the_process_may_not_use_is_refused_by_name() {
+    let out = shoal(&[
+        "run",
+        "scenarios/paper/yaw-sine.toml",
+        "--transport",
+        "zenoh",
+        "--chain-cpu",
+        "4096",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("--chain-cpu 4096: CPU 4096 is not one this process may use (CPUs "),
+        "{stderr}"
+    );
+    let out = shoal(&[
+        "run",
+        "scenarios/paper/yaw-sine.toml",
+        "--chain-cpu",
+        "fast",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("`fast` is not `auto`, `none` or a CPU number"),
+        "{stderr}"
+    );
+}

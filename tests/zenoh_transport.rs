@@ -84,16 +84,17 @@ fn every_paper_scenario_is_bit_identical_over_zenoh() {
 }
 
 /// The 32-vehicle benchmark fleet (`scenarios/bench/lockstep-32.toml`, 1000 ticks) over Zenoh,
-/// with the agents on one shared session (the default) and on one session each: every vehicle
-/// completes its path without a failsafe or a contact, no tick misses its deadline, and the
-/// summary is bit-identical to the direct run's.
+/// with the agents on one shared session and the tank's loop and Zenoh's thread on one CPU
+/// (the defaults), and with a session each and no CPU placement: every vehicle completes its
+/// path without a failsafe or a contact, no tick misses its deadline, and the summary is
+/// bit-identical to the direct run's.
 #[test]
 fn a_32_vehicle_fleet_over_zenoh_completes_as_it_does_directly() {
     let _one = crate::support::ONE_HEAVY_TEST.blocking_lock();
     let f = root().join("scenarios/bench/lockstep-32.toml");
     let f = f.to_str().unwrap();
     let direct = comparable(summary(&shoal(&["run", f, "--json"]), f));
-    for sessions in ["shared", "each"] {
+    for (sessions, chain_cpu) in [("shared", "auto"), ("each", "none")] {
         let args = [
             "run",
             f,
@@ -102,8 +103,18 @@ fn a_32_vehicle_fleet_over_zenoh_completes_as_it_does_directly() {
             "zenoh",
             "--agent-sessions",
             sessions,
+            "--chain-cpu",
+            chain_cpu,
         ];
-        let zenoh = summary(&shoal(&args), f);
+        let out = shoal(&args);
+        let stderr = text(&out.stderr);
+        let zenoh = summary(&out, f);
+        let placed = stderr.contains("; tank and zenoh on CPU ");
+        match chain_cpu {
+            // More than one CPU to choose from: the chain gets one of them.
+            "auto" => assert_eq!(placed, cpus_of_this_process() > 1, "{stderr}"),
+            _ => assert!(stderr.contains("; no CPU placement"), "{stderr}"),
+        }
         assert_eq!(zenoh["transport"], "zenoh", "{sessions}");
         assert_eq!(zenoh["ticks"], 1000, "{sessions}");
         assert_eq!(zenoh["missed_deadlines"], 0, "{sessions}");
@@ -124,6 +135,25 @@ fn a_32_vehicle_fleet_over_zenoh_completes_as_it_does_directly() {
             "{sessions}: the transports disagree\ndirect: {direct}\nzenoh:  {b}"
         );
     }
+}
+
+/// How many CPUs this process may run on (`Cpus_allowed_list` of /proc/self/status, e.g.
+/// `0-1` or `0,2-3`); 1 when it cannot be read.
+fn cpus_of_this_process() -> usize {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    let Some(list) = status
+        .lines()
+        .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+    else {
+        return 1;
+    };
+    list.trim()
+        .split(',')
+        .map(|r| match r.split_once('-') {
+            Some((a, b)) => b.parse::<usize>().unwrap_or(0) + 1 - a.parse::<usize>().unwrap_or(0),
+            None => 1,
+        })
+        .sum()
 }
 
 /// Two hundred agents on the in-process fleet's one shared session (on Zenoh's one thread)

@@ -20,6 +20,7 @@ use shoal_scenario::summary::{RunSummary, Transport};
 use shoal_scenario::{Scenario, output};
 
 use crate::CommandResult;
+use shoal_link::affinity::{self, ChainCpu};
 
 #[derive(Debug, Args)]
 pub struct RunArgs {
@@ -44,6 +45,12 @@ pub struct RunArgs {
     /// of a deployment with one `shoal agent` per vehicle)
     #[arg(long, value_enum, default_value_t = AgentSessionsArg::Shared)]
     pub agent_sessions: AgentSessionsArg,
+    /// With `--transport zenoh`: the CPU for the lockstep chain (the tank's loop and Zenoh's
+    /// thread, which hand every tick to each other): `auto` (the CPU the run starts on, when
+    /// there is more than one), `none` (the kernel places every thread) or a CPU number. The
+    /// shore and the agents' tasks run on the other CPUs
+    #[arg(long, value_name = "auto|none|N", default_value_t = ChainCpu::Auto)]
+    pub chain_cpu: ChainCpu,
 }
 
 /// `--agent-sessions`.
@@ -104,11 +111,17 @@ pub fn run(args: &RunArgs) -> CommandResult {
             Transport::Direct
         }
         TransportArg::Zenoh => {
-            // The tank, the agents and a shore over Zenoh (shoal_sim::fleet).
-            let rt = tokio::runtime::Builder::new_multi_thread()
-                .worker_threads(2)
-                .enable_all()
-                .build()?;
+            // The tank, the agents and a shore over Zenoh (shoal_sim::fleet). This thread runs
+            // the tank's loop and opens the first session, so Zenoh's thread starts from it
+            // and shares its CPU (shoal_link::affinity).
+            let placement = affinity::place_chain(args.chain_cpu)
+                .map_err(|e| format!("--chain-cpu {}: {e}", args.chain_cpu))?;
+            let mut builder = tokio::runtime::Builder::new_multi_thread();
+            builder.worker_threads(2).enable_all();
+            if let Some(p) = placement {
+                builder.on_thread_start(move || p.move_this_thread_off_the_chain());
+            }
+            let rt = builder.build()?;
             // The shore's MCAP file: kept in --out DIR, else a scratch file removed afterwards.
             let record = match &args.out {
                 Some(dir) => {
@@ -139,7 +152,7 @@ pub fn run(args: &RunArgs) -> CommandResult {
             let zrun = zrun?;
             let st = &zrun.stats;
             eprintln!(
-                "lockstep over zenoh: {} vehicles, {} ticks in {:.3} s ({:.0} ticks/s; {:.2} s with startup and shutdown); sample -> command latency p50 {} us, p99 {} us; {} missed deadlines",
+                "lockstep over zenoh: {} vehicles, {} ticks in {:.3} s ({:.0} ticks/s; {:.2} s with startup and shutdown); sample -> command latency p50 {} us, p99 {} us; {} missed deadlines; {}",
                 zrun.agents.len(),
                 st.ticks,
                 zrun.loop_s,
@@ -147,7 +160,11 @@ pub fn run(args: &RunArgs) -> CommandResult {
                 zrun.total_s,
                 st.latency_quantile_us(0.5).unwrap_or(0),
                 st.latency_quantile_us(0.99).unwrap_or(0),
-                st.missed_deadlines
+                st.missed_deadlines,
+                match placement {
+                    Some(p) => format!("tank and zenoh on CPU {}", p.chain_cpu),
+                    None => "no CPU placement".to_string(),
+                }
             );
             let acked = zrun
                 .shore

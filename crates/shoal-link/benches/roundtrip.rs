@@ -11,7 +11,8 @@
 //! or physics. `each` gives every client its own session (one `shoal agent` per vehicle),
 //! `shared` puts all n on one client session, as `shoal run --transport zenoh` hosts its agents
 //! by default (`shoal_sim::AgentSessions`). Zenoh runs on one thread, as in `shoal run`
-//! (`session::ONE_THREAD_ZENOH_RUNTIME`, unless `ZENOH_RUNTIME` is set).
+//! (`session::ONE_THREAD_ZENOH_RUNTIME`, unless `ZENOH_RUNTIME` is set), and on the CPU of the
+//! bench's own thread (`shoal_link::affinity`; `SHOAL_BENCH_CHAIN_CPU=none` for none).
 //! docs/performance.md ("Lockstep over Zenoh") reports them beside the ticks/s.
 //!
 //! cargo bench -p shoal-link --bench roundtrip
@@ -21,7 +22,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group};
-use shoal_link::session;
+use shoal_link::{affinity, session};
 use tokio::sync::Notify;
 use zenoh::key_expr::KeyExpr;
 use zenoh::pubsub::{Publisher, Subscriber};
@@ -160,12 +161,29 @@ impl Fleet {
 }
 
 fn roundtrip(c: &mut Criterion) {
-    // The runtime of `shoal run`: two workers, the tank's loop on the thread that blocks on it.
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .expect("a runtime");
+    // The runtime of `shoal run`: two workers, the tank's loop on the thread that blocks on it,
+    // which with Zenoh's thread is on one CPU unless SHOAL_BENCH_CHAIN_CPU says otherwise
+    // (`none`, or a CPU number; `shoal run --chain-cpu`).
+    let choice = match std::env::var("SHOAL_BENCH_CHAIN_CPU") {
+        Ok(v) => v
+            .parse()
+            .expect("SHOAL_BENCH_CHAIN_CPU: auto, none or a CPU number"),
+        Err(_) => affinity::ChainCpu::Auto,
+    };
+    let placement = affinity::place_chain(choice).expect("placing the chain");
+    eprintln!(
+        "chain: {}",
+        placement.map_or("no CPU placement".to_string(), |p| format!(
+            "on CPU {}",
+            p.chain_cpu
+        ))
+    );
+    let mut builder = tokio::runtime::Builder::new_multi_thread();
+    builder.worker_threads(2).enable_all();
+    if let Some(p) = placement {
+        builder.on_thread_start(move || p.move_this_thread_off_the_chain());
+    }
+    let rt = builder.build().expect("a runtime");
     let mut g = c.benchmark_group("zenoh_round_trip");
     for (n, sessions) in [
         (1, Sessions::Each),

@@ -14,11 +14,14 @@
 //!   timers, decodes payloads through [`shoal_msgs::Inbox`], feeds the [`shoal_agent::Agent`]
 //!   and publishes what comes back, clocked by the sensor stream (lockstep) or its own timer.
 //!
+//! - [`affinity`]: the in-process fleet's lockstep chain (the tank's loop and Zenoh's thread)
+//!   on one CPU, the runtime's workers on the others.
 //! - [`certs`]: a fleet's CA, node certificates, mTLS client configs and the router's
 //!   access-control policy (`shoal certs`).
 //!
 //! Every wait is bounded and fails with an error that says what it waited for.
 
+pub mod affinity;
 pub mod agent_node;
 pub mod certs;
 pub mod error;

@@ -116,12 +116,7 @@ pub fn run(args: &RunArgs) -> CommandResult {
             // and shares its CPU (shoal_link::affinity).
             let placement = affinity::place_chain(args.chain_cpu)
                 .map_err(|e| format!("--chain-cpu {}: {e}", args.chain_cpu))?;
-            let mut builder = tokio::runtime::Builder::new_multi_thread();
-            builder.worker_threads(2).enable_all();
-            if let Some(p) = placement {
-                builder.on_thread_start(move || p.move_this_thread_off_the_chain());
-            }
-            let rt = builder.build()?;
+            let rt = affinity::fleet_runtime(placement)?;
             // The shore's MCAP file: kept in --out DIR, else a scratch file removed afterwards.
             let record = match &args.out {
                 Some(dir) => {

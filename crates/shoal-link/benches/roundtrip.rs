@@ -178,12 +178,7 @@ fn roundtrip(c: &mut Criterion) {
             p.chain_cpu
         ))
     );
-    let mut builder = tokio::runtime::Builder::new_multi_thread();
-    builder.worker_threads(2).enable_all();
-    if let Some(p) = placement {
-        builder.on_thread_start(move || p.move_this_thread_off_the_chain());
-    }
-    let rt = builder.build().expect("a runtime");
+    let rt = affinity::fleet_runtime(placement).expect("a runtime");
     let mut g = c.benchmark_group("zenoh_round_trip");
     for (n, sessions) in [
         (1, Sessions::Each),

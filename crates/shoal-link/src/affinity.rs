@@ -77,43 +77,55 @@ impl Placement {
     }
 }
 
+/// The runtime of an in-process fleet (`shoal run --transport zenoh`, the round-trip bench):
+/// two workers for the shore and the agents' tasks, off the chain's CPU when `placement` is
+/// given; the tank's loop runs on the thread that blocks on it.
+pub fn fleet_runtime(placement: Option<Placement>) -> std::io::Result<tokio::runtime::Runtime> {
+    let mut builder = tokio::runtime::Builder::new_multi_thread();
+    builder.worker_threads(2).enable_all();
+    if let Some(p) = placement {
+        builder.on_thread_start(move || p.move_this_thread_off_the_chain());
+    }
+    builder.build()
+}
+
 /// Puts the calling thread, and every thread it starts afterwards (Zenoh's, when the first
 /// session opens), on the chain's CPU. Call it on the thread that will run the tank's loop,
-/// before the runtime is built; give the runtime's workers
-/// [`Placement::move_this_thread_off_the_chain`]. `Ok(None)`: nothing was placed.
+/// before the runtime is built ([`fleet_runtime`] moves its workers off that CPU). `Ok(None)`:
+/// nothing was placed.
 pub fn place_chain(choice: ChainCpu) -> Result<Option<Placement>, String> {
-    if choice == ChainCpu::None {
-        return Ok(None);
+    match choice {
+        ChainCpu::None => Ok(None),
+        // Placement is for speed: `auto` never fails a run, it places nothing instead.
+        ChainCpu::Auto => Ok(auto().ok().flatten()),
+        ChainCpu::Cpu(n) => on(n),
     }
+}
+
+fn auto() -> Result<Option<Placement>, String> {
     let allowed = CpuSet::of_this_thread()?;
-    let cpu = match choice {
-        ChainCpu::Cpu(n) => {
-            if !allowed.contains(n) {
-                return Err(format!(
-                    "CPU {n} is not one this process may use ({allowed})"
-                ));
-            }
-            n
-        }
-        _ => {
-            if allowed.count() < 2 {
-                return Ok(None);
-            }
-            match current_cpu() {
-                Some(n) if allowed.contains(n) => n,
-                _ => return Ok(None),
-            }
-        }
-    };
+    match current_cpu() {
+        Some(n) if allowed.count() > 1 && allowed.contains(n) => on(n),
+        _ => Ok(None),
+    }
+}
+
+fn on(cpu: usize) -> Result<Option<Placement>, String> {
+    let allowed = CpuSet::of_this_thread()?;
+    if !allowed.contains(cpu) {
+        return Err(format!(
+            "CPU {cpu} is not one this process may use ({allowed})"
+        ));
+    }
     let mut others = allowed;
     others.remove(cpu);
     if others.count() == 0 {
-        // One allowed CPU, asked for by number: everything is on it already.
+        // The only CPU this process may use: everything is on it already.
         return Ok(None);
     }
-    CpuSet::only(cpu).apply_to_this_thread().map_err(|e| {
-        format!("--chain-cpu {choice}: putting the tank's thread on CPU {cpu}: {e}")
-    })?;
+    CpuSet::only(cpu)
+        .apply_to_this_thread()
+        .map_err(|e| format!("putting the tank's thread on CPU {cpu}: {e}"))?;
     Ok(Some(Placement {
         chain_cpu: cpu,
         others,
